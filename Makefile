@@ -1,0 +1,44 @@
+# One entry point for a fresh machine: `make demo` and `make test` set everything up from nothing.
+SHELL := /bin/bash
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMPS := $(VENV)/.stamps
+PKG_SOURCES := $(shell find mtaps_ros config launch msg_schemas -type f -not -path '*/__pycache__/*') setup.py setup.cfg package.xml
+
+.PHONY: setup demo test bench reproduce clean
+
+setup: $(STAMPS)/package
+
+$(STAMPS)/deps: requirements.txt requirements-test.txt
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q -r requirements.txt -r requirements-test.txt
+	mkdir -p $(STAMPS) && touch $@
+
+# The wheels' exported cmake files must be fixed after every (re)install of them, so this follows deps.
+$(STAMPS)/interfaces: $(STAMPS)/deps $(wildcard msg_schemas/msg/*.msg) msg_schemas/CMakeLists.txt msg_schemas/package.xml
+	mkdir -p build && $(PY) tools/build_interfaces.py > build/interfaces.log 2>&1 || { cat build/interfaces.log; exit 1; }
+	touch $@
+
+# Installed the way colcon installs an ament_python package (setup.cfg honoured, scripts in lib/mtaps_ros),
+# not with pip, which would put the scripts in bin/ where `ros2 run` does not look.
+$(STAMPS)/package: $(STAMPS)/interfaces $(PKG_SOURCES)
+	rm -rf build/lib build/bdist* mtaps_ros.egg-info
+	$(PY) setup.py -q install --prefix $(VENV) --single-version-externally-managed --record build/install_record.txt > build/install.log 2>&1 || { cat build/install.log; exit 1; }
+	ln -sf ../lib/mtaps_ros/mtaps $(VENV)/bin/mtaps
+	touch $@
+
+demo: setup
+	$(VENV)/bin/mtaps session config/sessions/demo.yaml --record bags/demo --score out/demo
+
+test: setup
+	$(PY) -m pytest test -q
+
+bench: setup
+	$(PY) bench/experiment.py
+	$(PY) bench/bag_io.py
+
+reproduce: setup
+	for panel in fig2a fig2b fig2c; do $(VENV)/bin/mtaps experiment config/experiments/$$panel.yaml --out out/$$panel --jobs 2 || exit 1; done
+
+clean:
+	rm -rf $(VENV) build out mtaps_ros.egg-info

@@ -1,0 +1,1 @@
+"""The ROS-free core: grid worlds, Policy Shaping, DM-TAPS, teacher models and the headless runner."""
