@@ -28,7 +28,8 @@ $(STAMPS)/package: $(STAMPS)/interfaces $(PKG_SOURCES)
 	touch $@
 
 demo: setup
-	$(VENV)/bin/mtaps session config/sessions/demo.yaml --record bags/demo --score out/demo
+	$(VENV)/bin/mtaps session config/sessions/demo.yaml --record bags/demo
+	$(VENV)/bin/mtaps score bags/demo --out out/demo
 
 test: setup
 	$(PY) -m pytest test -q
