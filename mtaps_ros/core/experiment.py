@@ -1,0 +1,209 @@
+"""The headless runner of Figure 2: every condition over N trials at once (one batched Learner), the
+teacher schedule from the config, summary statistics, curves and the figure.
+
+The live learner is a batch of one of the same Learner, and both draw from core.rng's stateless blocks,
+so trial k of a batch equals a run of trial k alone, step for step."""
+import csv
+import json
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from mtaps_ros.core.config import scaled_schedule
+from mtaps_ros.core.gridworld import q_difference, true_q
+from mtaps_ros.core.learner import Learner
+from mtaps_ros.core.rng import batch_uniforms
+from mtaps_ros.core.teachers import TeacherModel
+
+LEARNER_STREAM = "learner"
+ARRIVE, LEAVE = "arrive", "leave"
+CONDITION_ORDER = ("dm_taps", "single", "naive")
+
+
+@dataclass
+class ConditionResult:
+    """Per trial and episode: the episode's total reward and the Q-difference at its end."""
+    name: str
+    trial_ids: tuple
+    rewards: np.ndarray  # (trials, episodes)
+    q_diff: np.ndarray  # (trials, episodes)
+
+
+def teacher_schedule(config, condition, episodes):
+    """[(teacher_id, join_episode, leave_episode)] of a condition, scaled to `episodes`."""
+    return [(teacher_id, *scaled_schedule(config.teachers[teacher_id], episodes, config.episodes))
+            for teacher_id in condition.teachers]
+
+
+def switch_episode(config, episodes):
+    """The episode at which the teachers switch: the earliest join after episode 0 of any condition."""
+    joins = [join for condition in config.conditions.values()
+             for _, join, _ in teacher_schedule(config, condition, episodes) if join > 0]
+    return min(joins) if joins else episodes // 2
+
+
+def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=None, observer=None,
+                  progress=None):
+    """Run one condition over `trial_ids` (default: range(config.trials)) as one batch.
+
+    `observer` gets the calls of docs/DESIGN.md (env_info, teacher_event, action, feedback, transition,
+    learner_status) with each call's trial id; `progress` is an optional tqdm bar advanced per episode."""
+    trial_ids = tuple(range(config.trials) if trial_ids is None else trial_ids)
+    episodes = config.episodes if episodes is None else episodes
+    seed = config.shared.seed if seed is None else seed
+    condition = config.conditions[condition_name]
+    grid, gamma, max_moves = config.load_grid(), config.shared.gamma, config.shared.max_moves
+    q_star = true_q(grid, gamma)
+    batch = len(trial_ids)
+    learner = Learner(grid.num_states, grid.num_actions, condition.learner, batch=batch)
+    models = {teacher_id: TeacherModel(config.teachers[teacher_id], grid, gamma) for teacher_id in condition.teachers}
+    schedule = teacher_schedule(config, condition, episodes)
+    for teacher_id, join, leave in schedule:
+        learner.arrive(teacher_id, join, leave)
+    if observer is not None:
+        for trial in trial_ids:
+            observer.env_info(trial, grid, gamma, q_star)
+    rewards = np.zeros((batch, episodes))
+    q_diff = np.zeros((batch, episodes))
+    for episode in range(episodes):
+        learner.begin_episode(episode)
+        if observer is not None:
+            report_teacher_events(observer, trial_ids, schedule, models, episode)
+        present = learner.present_teachers()
+        learner_uniforms = batch_uniforms(seed, trial_ids, LEARNER_STREAM, episode, (max_moves, 2))
+        teacher_uniforms = {teacher_id: batch_uniforms(seed, trial_ids, teacher_id, episode, (max_moves, 2))
+                            for teacher_id in present}
+        states = np.full(batch, grid.start, dtype=np.int64)
+        active = np.ones(batch, dtype=bool)
+        for step in range(max_moves):
+            actions = learner.act(states, learner_uniforms[:, step])
+            feedback = {teacher_id: models[teacher_id].respond(states, actions, episode,
+                                                               teacher_uniforms[teacher_id][:, step])
+                        for teacher_id in present}
+            for teacher_id, values in feedback.items():
+                learner.feedback(teacher_id, states, actions, values, mask=active)
+            next_states = grid.next_state[states, actions]
+            step_rewards = grid.reward[states, actions]
+            done = grid.terminal[next_states]
+            learner.learn(states, actions, step_rewards, next_states, done, mask=active)
+            rewards[:, episode] += np.where(active, step_rewards, 0.0)
+            if observer is not None:
+                report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,
+                            step_rewards, next_states, done, step == max_moves - 1)
+            active &= ~done
+            states = np.where(active, next_states, states)
+            if not active.any():
+                break
+        q_diff[:, episode] = q_difference(learner.acting_q(), q_star, grid)
+        if observer is not None:
+            for row, trial in enumerate(trial_ids):
+                observer.learner_status(trial, episode, learner.status(row))
+        if progress is not None:
+            progress.update(1)
+    return ConditionResult(condition_name, trial_ids, rewards, q_diff)
+
+
+def report_teacher_events(observer, trial_ids, schedule, models, episode):
+    """The TeacherEvents that take effect at the start of `episode`, for every trial."""
+    for teacher_id, join, leave in schedule:
+        for trial in trial_ids:
+            if join == episode:
+                observer.teacher_event(trial, teacher_id, ARRIVE, join, max(leave, 0), models[teacher_id].describe())
+            if leave == episode:
+                observer.teacher_event(trial, teacher_id, LEAVE, leave, 0, "")
+
+
+def report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback, rewards,
+                next_states, done, last_step):
+    """One step's Action, Feedback (ABSTAIN included) and Transition for the trials still running."""
+    for row in np.flatnonzero(active):
+        trial, state, action = trial_ids[row], int(states[row]), int(actions[row])
+        observer.action(trial, episode, step, state, action, list(present))
+        for teacher_id, values in feedback.items():
+            observer.feedback(trial, teacher_id, episode, step, state, action, int(values[row]))
+        observer.transition(trial, episode, step, state, action, float(rewards[row]), int(next_states[row]),
+                            bool(done[row]), bool(last_step and not done[row]), list(present))
+
+
+def switch_dip(rewards, switch, window):
+    """Per trial: mean reward over the `window` episodes before `switch` minus the mean over the `window`
+    episodes from `switch` on. Positive means reward dropped when the teachers switched."""
+    window = max(1, min(window, switch, rewards.shape[1] - switch))
+    return rewards[:, switch - window:switch].mean(axis=1) - rewards[:, switch:switch + window].mean(axis=1)
+
+
+def summarize(result, switch, window):
+    """The summary.json entry of one condition (std over trials; sem = std / sqrt(trials))."""
+    cumulative = result.rewards.sum(axis=1)
+    final = result.q_diff[:, -1]
+    dip = switch_dip(result.rewards, switch, window)
+    sem = 1.0 / np.sqrt(len(result.trial_ids))
+    return {
+        "final_q_diff_mean": float(final.mean()), "final_q_diff_std": float(final.std()),
+        "final_q_diff_sem": float(final.std() * sem),
+        "cumulative_reward_mean": float(cumulative.mean()), "cumulative_reward_std": float(cumulative.std()),
+        "cumulative_reward_sem": float(cumulative.std() * sem),
+        "switch_dip_mean": float(dip.mean()), "switch_dip_std": float(dip.std()),
+        "switch_dip_sem": float(dip.std() * sem),
+    }
+
+
+def dip_window(episodes):
+    """Episodes on each side of the switch that switch_dip compares: a tenth of the run, at least one."""
+    return max(1, episodes // 10)
+
+
+def summary_document(config, results, episodes, seed):
+    """summary.json: per condition statistics and the config they came from."""
+    switch = switch_episode(config, episodes)
+    window = dip_window(episodes)
+    return {
+        "conditions": {result.name: summarize(result, switch, window) for result in results},
+        "config": {
+            "source": config.source, "map": config.shared.map, "gamma": config.shared.gamma,
+            "max_moves": config.shared.max_moves, "seed": seed, "trials": len(results[0].trial_ids),
+            "episodes": episodes, "switch_episode": switch, "switch_window": window,
+            "conditions": {name: {"teachers": list(c.teachers), **asdict(c.learner)}
+                           for name, c in config.conditions.items()},
+            "teachers": {tid: {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(t).items()}
+                         for tid, t in config.teachers.items()},
+        },
+    }
+
+
+def write_summary(path, document):
+    path.write_text(json.dumps(document, indent=2) + "\n")
+
+
+def write_curves(path, results):
+    """curves.csv: per condition and episode, mean and std over trials of the reward and the Q-difference."""
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["condition", "episode", "reward_mean", "reward_std", "q_diff_mean", "q_diff_std"])
+        for result in results:
+            stats = (result.rewards.mean(0), result.rewards.std(0), result.q_diff.mean(0), result.q_diff.std(0))
+            for episode, row in enumerate(zip(*stats)):
+                writer.writerow([result.name, episode, *(f"{value:.6g}" for value in row)])
+
+
+def write_figure(path, results, title):
+    """Figure 2's layout for one panel: average reward on top, Q-difference below, std bands."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(4.2, 5.6), sharex=True)
+    for result in sorted(results, key=lambda r: CONDITION_ORDER.index(r.name) if r.name in CONDITION_ORDER else 9):
+        episodes = np.arange(result.rewards.shape[1])
+        for axis, values in ((top, result.rewards), (bottom, result.q_diff)):
+            mean, std = values.mean(0), values.std(0)
+            (line,) = axis.plot(episodes, mean, label=result.name.replace("dm_taps", "DM-TAPS"), linewidth=1.2)
+            axis.fill_between(episodes, mean - std, mean + std, color=line.get_color(), alpha=0.15, linewidth=0)
+    top.set_ylabel("Average reward")
+    bottom.set_ylabel("Average Q-table difference")
+    bottom.set_xlabel("Episodes")
+    top.legend(fontsize=8)
+    top.set_title(title, fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)

@@ -1,0 +1,188 @@
+"""Deterministic grid worlds of the paper (Fig. 1) as vectorisable tables, their true Q, and the Q-difference.
+
+A map file is YAML with a `grid` block of equal-length rows over the characters of CELL_KINDS:
+`S` start, `G` goal (flag), `H` hole, `.` free. State `s = row * cols + col`; actions 0 up, 1 right,
+2 down, 3 left; moving off the grid stays in place. Rewards: +1 into a goal, -1 into a hole (both end
+the episode), -0.5 otherwise."""
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+START, GOAL, HOLE, FREE = "S", "G", "H", "."
+CELL_KINDS = {START: "start", GOAL: "goal", HOLE: "hole", FREE: "free"}
+ACTION_NAMES = ("up", "right", "down", "left")
+MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
+NUM_ACTIONS = len(MOVES)
+GOAL_REWARD, HOLE_REWARD, STEP_REWARD = 1.0, -1.0, -0.5
+
+
+class MapError(ValueError):
+    """A map file or text that cannot be a grid world; the message names the source and the problem."""
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """One grid world: its cells and the transition tables every learner and teacher indexes."""
+    name: str
+    cells: tuple  # rows of characters
+    source: str = "<text>"
+    next_state: np.ndarray = field(init=False, repr=False)  # (S, A) int
+    reward: np.ndarray = field(init=False, repr=False)  # (S, A) float
+    terminal: np.ndarray = field(init=False, repr=False)  # (S,) bool: goals and holes
+
+    def __post_init__(self):
+        rows, cols = self.rows, self.cols
+        next_state = np.empty((rows * cols, NUM_ACTIONS), dtype=np.int64)
+        for row in range(rows):
+            for col in range(cols):
+                for action, (d_row, d_col) in enumerate(MOVES):
+                    to_row = min(max(row + d_row, 0), rows - 1)
+                    to_col = min(max(col + d_col, 0), cols - 1)
+                    next_state[row * cols + col, action] = to_row * cols + to_col
+        kinds = np.array([c for line in self.cells for c in line])
+        terminal = (kinds == GOAL) | (kinds == HOLE)
+        cell_reward = np.where(kinds == GOAL, GOAL_REWARD, np.where(kinds == HOLE, HOLE_REWARD, STEP_REWARD))
+        reward = cell_reward[next_state]
+        # A terminal state has no future: it loops on itself with no reward (never reached by a learner).
+        next_state[terminal] = np.flatnonzero(terminal)[:, None]
+        reward[terminal] = 0.0
+        for name, value in (("next_state", next_state), ("reward", reward), ("terminal", terminal)):
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def rows(self):
+        return len(self.cells)
+
+    @property
+    def cols(self):
+        return len(self.cells[0])
+
+    @property
+    def num_states(self):
+        return self.rows * self.cols
+
+    @property
+    def num_actions(self):
+        return NUM_ACTIONS
+
+    @property
+    def text(self):
+        """The grid as EnvInfo.map_text carries it: rows joined by newlines."""
+        return "\n".join(self.cells)
+
+    def states_of(self, kind):
+        return [r * self.cols + c for r, line in enumerate(self.cells) for c, ch in enumerate(line) if ch == kind]
+
+    @property
+    def start(self):
+        return self.states_of(START)[0]
+
+    @property
+    def goals(self):
+        return self.states_of(GOAL)
+
+    @property
+    def holes(self):
+        return self.states_of(HOLE)
+
+    def row_of(self, state):
+        return state // self.cols
+
+    def goals_on_side(self, side):
+        """Goals left or right of the start column: what a biased teacher prefers."""
+        start_col = self.start % self.cols
+        if side == "left":
+            return [g for g in self.goals if g % self.cols < start_col]
+        if side == "right":
+            return [g for g in self.goals if g % self.cols > start_col]
+        raise ValueError(f"side must be 'left' or 'right', not {side!r}")
+
+    def with_goals(self, goals):
+        """The same grid where only `goals` stay goals (the others become free cells)."""
+        keep = set(goals)
+        cells = tuple("".join(FREE if ch == GOAL and r * self.cols + c not in keep else ch
+                              for c, ch in enumerate(line)) for r, line in enumerate(self.cells))
+        return GridMap(name=self.name, cells=cells, source=self.source)
+
+
+def parse_map(text, name="map", source="<text>"):
+    """A GridMap from the ASCII grid `text`; MapError naming `source` for every way a grid can be wrong."""
+    if not isinstance(text, str):
+        raise MapError(f"{source}: the grid must be a block of text rows, not {type(text).__name__}")
+    lines = [line.strip() for line in text.strip("\n").splitlines()]
+    lines = [line for line in lines if line]
+    if not lines:
+        raise MapError(f"{source}: the grid is empty")
+    widths = {len(line) for line in lines}
+    if len(widths) > 1:
+        ragged = next(i for i, line in enumerate(lines) if len(line) != len(lines[0]))
+        raise MapError(f"{source}: ragged grid: row {ragged} has {len(lines[ragged])} cells, "
+                       f"row 0 has {len(lines[0])}")
+    for row, line in enumerate(lines):
+        for col, ch in enumerate(line):
+            if ch not in CELL_KINDS:
+                raise MapError(f"{source}: unknown character {ch!r} at row {row}, column {col} "
+                               f"(allowed: {', '.join(f'{k!r} {v}' for k, v in CELL_KINDS.items())})")
+    starts = sum(line.count(START) for line in lines)
+    if starts != 1:
+        raise MapError(f"{source}: the grid needs exactly one start {START!r}, found {starts}")
+    if not any(GOAL in line for line in lines):
+        raise MapError(f"{source}: the grid has no goal {GOAL!r}")
+    grid = GridMap(name=name, cells=tuple(lines), source=source)
+    if not set(grid.goals) & reachable_states(grid, grid.start):
+        raise MapError(f"{source}: no goal can be reached from the start without crossing a hole")
+    return grid
+
+
+def reachable_states(grid, start):
+    """States reachable from `start` (terminal states are reached but not left)."""
+    seen, queue = {start}, deque([start])
+    while queue:
+        state = queue.popleft()
+        if grid.terminal[state]:
+            continue
+        for nxt in grid.next_state[state]:
+            if int(nxt) not in seen:
+                seen.add(int(nxt))
+                queue.append(int(nxt))
+    return seen
+
+
+def load_map(path):
+    """A GridMap from a map YAML file (`name`, `grid`); MapError naming the file on any problem."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as error:
+        raise MapError(f"{path}: cannot read the map ({error.strerror})") from None
+    except yaml.YAMLError as error:
+        raise MapError(f"{path}: not valid YAML ({error})") from None
+    if not isinstance(data, dict) or "grid" not in data:
+        raise MapError(f"{path}: a map file needs a 'grid' key holding the ASCII grid")
+    return parse_map(data["grid"], name=str(data.get("name", path.stem)), source=str(path))
+
+
+def true_q(grid, gamma, tolerance=1e-12, max_iterations=100_000):
+    """Q* by value iteration with discount `gamma`; terminal states have Q = 0."""
+    q = np.zeros((grid.num_states, NUM_ACTIONS))
+    continues = ~grid.terminal[grid.next_state]
+    for _ in range(max_iterations):
+        updated = grid.reward + gamma * continues * q.max(axis=1)[grid.next_state]
+        updated[grid.terminal] = 0.0
+        if np.max(np.abs(updated - q)) < tolerance:
+            return updated
+        q = updated
+    return q
+
+
+def q_difference(q, reference_q, grid):
+    """Mean squared error of `q` against `reference_q` over the non-terminal states and all actions.
+
+    `q` may be one table (S, A) or a batch (B, S, A); the result is a float or a (B,) array."""
+    live = ~grid.terminal
+    error = np.asarray(q)[..., live, :] - np.asarray(reference_q)[live]
+    return np.mean(error ** 2, axis=(-2, -1))

@@ -1,0 +1,237 @@
+"""The batched learner: Q-learning + Policy Shaping, plain or DM-TAPS (Alg. 1-3), over B trials at once.
+
+Tables are (B, S, A); the live learner is B = 1 and runs the same code. Teacher events are batch-wide
+(every trial follows the same schedule) and carry the first episode they apply to."""
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtaps_ros.core.policy import choose_action, shaped_policy
+
+ARRIVE, LEAVE, LOST = "arrive", "leave", "lost"
+
+
+@dataclass(frozen=True)
+class LearnerParams:
+    algorithm: str = "dm_taps"  # dm_taps | plain
+    learning_rate: float = 0.7
+    gamma: float = 0.9
+    tau: float = 0.1
+    theta: float = 0.01
+    confidence: float = 1.0
+    q_init: str = "shared"  # shared | copy
+    f_init: str = "fresh"  # fresh | global
+    update_q: str = "identity"  # identity | minmax
+    update_f: str = "weighted"  # identity | weighted
+
+
+def minmax_merge(q_global, q_teacher):
+    """Alg. 2: where both are negative keep the smaller, else the larger."""
+    both_negative = (q_global < 0) & (q_teacher < 0)
+    return np.where(both_negative, np.minimum(q_global, q_teacher), np.maximum(q_global, q_teacher))
+
+
+def agreement_weight(f_teacher, q_teacher):
+    """w_n = sum(F_n * sign(A_n)) / sum(|F_n|), A_n = Q_n - mean_a Q_n; 0 without feedback. Per batch row."""
+    advantage_sign = np.sign(q_teacher - q_teacher.mean(axis=-1, keepdims=True))
+    total = np.abs(f_teacher).sum(axis=(-2, -1))
+    agreement = (f_teacher * advantage_sign).sum(axis=(-2, -1))
+    return np.where(total > 0, agreement / np.where(total > 0, total, 1.0), 0.0)
+
+
+class TeacherSlot:
+    """A present teacher's tables: Q_n (possibly the global Q itself) and F_n."""
+
+    def __init__(self, teacher_id, q, f, arrived_episode, leave_episode):
+        self.teacher_id, self.q, self.f = teacher_id, q, f
+        self.arrived_episode, self.leave_episode = arrived_episode, leave_episode
+        self.feedback_count = np.zeros(f.shape[0], dtype=np.int64)
+
+
+class Learner:
+    """B parallel learners on one grid; act/feedback/learn take arrays of B (a mask skips finished rows)."""
+
+    def __init__(self, num_states, num_actions, params, batch=1):
+        self.params, self.batch = params, batch
+        self.num_states, self.num_actions = num_states, num_actions
+        self.q_global = np.zeros((batch, num_states, num_actions))
+        self.f_global = np.zeros((batch, num_states, num_actions))
+        self.teachers = {}  # teacher_id -> TeacherSlot, in order of arrival
+        self.pending = []  # (episode, order, kind, teacher_id, leave_episode)
+        self.episode = -1
+        self.merged_ids = []
+        self.merged_weights = []  # one (B,) array per merge
+        self.rejected = {"feedback": 0, "transitions": 0, "events": 0}
+        self._rows = np.arange(batch)
+
+    # --- teacher events -------------------------------------------------------------------------------
+    def arrive(self, teacher_id, episode, leave_episode=-1):
+        """Teacher arrives at `episode`; a leave_episode > episode schedules its departure too."""
+        self._schedule(episode, ARRIVE, teacher_id)
+        if leave_episode is not None and leave_episode > episode:
+            self._schedule(leave_episode, LEAVE, teacher_id)
+
+    def leave(self, teacher_id, episode):
+        self._schedule(episode, LEAVE, teacher_id)
+
+    def lost(self, teacher_id, episode):
+        """A teacher whose liveliness lapsed: merged like a departure."""
+        self._schedule(episode, LOST, teacher_id)
+
+    def _schedule(self, episode, kind, teacher_id):
+        if not isinstance(episode, (int, np.integer)) or episode < 0 or not str(teacher_id):
+            self.rejected["events"] += 1
+            return
+        self.pending.append((int(episode), len(self.pending), kind, str(teacher_id)))
+        if self.episode >= 0 and episode <= self.episode:
+            self._apply_due(self.episode)
+
+    def begin_episode(self, episode):
+        """Start `episode`: apply every pending event due by then, in order."""
+        self.episode = int(episode)
+        self._apply_due(self.episode)
+
+    def _apply_due(self, episode):
+        due = sorted(event for event in self.pending if event[0] <= episode)
+        self.pending = [event for event in self.pending if event[0] > episode]
+        for event_episode, _, kind, teacher_id in due:
+            if kind == ARRIVE:
+                self._apply_arrive(teacher_id, event_episode)
+            else:
+                self._apply_leave(teacher_id)
+
+    def _apply_arrive(self, teacher_id, episode):
+        if teacher_id in self.teachers:
+            self.rejected["events"] += 1
+            return
+        p = self.params
+        if p.algorithm == "plain":
+            q, f = self.q_global, self.f_global
+        else:
+            q = self.q_global if p.q_init == "shared" else self.q_global.copy()
+            f = np.zeros_like(self.f_global) if p.f_init == "fresh" else self.f_global.copy()
+        self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f, episode, -1)
+
+    def _apply_leave(self, teacher_id):
+        slot = self.teachers.pop(teacher_id, None)
+        if slot is None:
+            self.rejected["events"] += 1
+            return
+        if self.params.algorithm == "plain":
+            return
+        weight = agreement_weight(slot.f, slot.q)
+        self.merged_ids.append(teacher_id)
+        self.merged_weights.append(weight)
+        if slot.q is not self.q_global:
+            self.q_global[...] = slot.q if self.params.update_q == "identity" else minmax_merge(self.q_global, slot.q)
+        if self.params.update_f == "identity":
+            self.f_global[...] = slot.f
+        else:
+            self.f_global += np.maximum(weight, 0.0)[:, None, None] * slot.f
+
+    def present_teachers(self):
+        return list(self.teachers)
+
+    # --- acting and learning --------------------------------------------------------------------------
+    def acting_q(self):
+        """The Q the learner acts with: the last arrived present teacher's, else the global one."""
+        return next(reversed(self.teachers.values())).q if self.teachers else self.q_global
+
+    def feedback_tables(self):
+        """The feedback tables that shape the policy now (plain: the one shared F)."""
+        if self.params.algorithm == "plain" or not self.teachers:
+            return [self.f_global]
+        return [slot.f for slot in self.teachers.values()]
+
+    def policy(self, states):
+        """pi over actions for each row's state: (B, A)."""
+        rows = self._rows
+        q = self.acting_q()[rows, states]
+        deltas = [f[rows, states] for f in self.feedback_tables()]
+        return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
+
+    def act(self, states, uniforms):
+        """Actions (B,) from the shaped policy with this step's uniforms (B, 2): (u_explore, u_pick)."""
+        states = np.asarray(states, dtype=np.int64)
+        uniforms = np.asarray(uniforms)
+        return choose_action(self.policy(states), self.params.theta, uniforms[:, 0], uniforms[:, 1])
+
+    def feedback(self, teacher_id, states, actions, values, mask=None):
+        """Add feedback values (B,) in {-1, 0, +1} of a present teacher to its F; returns rows accepted."""
+        states, actions, values, valid = self._checked(states, actions, values, mask)
+        slot = self.teachers.get(teacher_id)
+        valid &= np.isin(values, (-1, 0, 1))
+        if slot is None:
+            self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask)))
+            return np.zeros(self.batch, bool)
+        self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask) & ~valid))
+        given = valid & (values != 0)
+        rows = self._rows[given]
+        np.add.at(slot.f, (rows, states[given], actions[given]), values[given])
+        slot.feedback_count += given
+        return valid
+
+    def learn(self, states, actions, rewards, next_states, done, mask=None):
+        """One Q-learning step per row: Q[s,a] += lr (r + gamma (1 - done) max Q[s'] - Q[s,a]).
+
+        Updates every present teacher's Q_n and the global Q when no teacher is present or Q is shared."""
+        states, actions, rewards, valid = self._checked(states, actions, rewards, mask)
+        next_states = np.asarray(next_states, dtype=np.int64)
+        done = np.asarray(done, dtype=bool)
+        valid &= (next_states >= 0) & (next_states < self.num_states) & np.isfinite(rewards)
+        self.rejected["transitions"] += int(np.count_nonzero(self._mask(mask) & ~valid))
+        rows = self._rows[valid]
+        s, a, r, s2, d = states[valid], actions[valid], rewards[valid], next_states[valid], done[valid]
+        tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
+        for q in tables.values():
+            target = r + self.params.gamma * (~d) * q[rows, s2].max(axis=-1)
+            q[rows, s, a] += self.params.learning_rate * (target - q[rows, s, a])
+        return valid
+
+    def _mask(self, mask):
+        return np.ones(self.batch, bool) if mask is None else np.asarray(mask, dtype=bool)
+
+    def _checked(self, states, actions, values, mask):
+        """Arrays of B and the rows that are in range (out-of-range rows are left out, not an error)."""
+        states = np.broadcast_to(np.asarray(states, dtype=np.int64), (self.batch,))
+        actions = np.broadcast_to(np.asarray(actions, dtype=np.int64), (self.batch,))
+        values = np.broadcast_to(np.asarray(values, dtype=float), (self.batch,))
+        valid = self._mask(mask) & (states >= 0) & (states < self.num_states)
+        valid &= (actions >= 0) & (actions < self.num_actions)
+        return np.where(valid, states, 0), np.where(valid, actions, 0), values, valid
+
+    # --- status and persistence -----------------------------------------------------------------------
+    def status(self, trial=0):
+        """One row's tables and counters with the fields of LearnerStatus.msg (lists, not arrays)."""
+        return {
+            "episode": max(self.episode, 0),
+            "num_states": self.num_states,
+            "num_actions": self.num_actions,
+            "global_q": self.q_global[trial].ravel().tolist(),
+            "global_f": self.f_global[trial].ravel().tolist(),
+            "teachers": [{"teacher_id": slot.teacher_id, "q": slot.q[trial].ravel().tolist(),
+                          "f": slot.f[trial].ravel().tolist(),
+                          "feedback_count": int(slot.feedback_count[trial])} for slot in self.teachers.values()],
+            "merged_teacher_ids": list(self.merged_ids),
+            "merged_weights": [float(w[trial]) for w in self.merged_weights],
+            "rejected_feedback": self.rejected["feedback"],
+            "rejected_transitions": self.rejected["transitions"],
+            "rejected_events": self.rejected["events"],
+        }
+
+    def save(self, path):
+        """The global tables as npz, so a restarted robot keeps what it learned."""
+        np.savez(path, global_q=self.q_global, global_f=self.f_global)
+
+    def load(self, path):
+        """Global tables from save(); ValueError naming the file when it does not fit this learner."""
+        try:
+            with np.load(path) as data:
+                q, f = data["global_q"], data["global_f"]
+        except (OSError, KeyError, ValueError) as error:
+            raise ValueError(f"{path}: not a learner tables file ({error})") from None
+        expected = self.q_global.shape
+        if q.shape != expected or f.shape != expected:
+            raise ValueError(f"{path}: tables of shape {q.shape}, this learner needs {expected}")
+        self.q_global[...] = q
+        self.f_global[...] = f

@@ -1,0 +1,99 @@
+"""The one table of every parameter: nodes declare ROS parameters from it, the config loader validates
+files against it. Each entry has what a ParameterDescriptor needs: a type, a description, and either a
+numeric range (min, max; step 0) or a list of choices."""
+from dataclasses import dataclass
+
+# type names as rclpy's Parameter.Type spells them, lower-cased
+BOOL, INTEGER, DOUBLE, STRING = "bool", "integer", "double", "string"
+INTEGER_ARRAY, STRING_ARRAY, MAPPING = "integer_array", "string_array", "mapping"
+
+
+@dataclass(frozen=True)
+class Param:
+    name: str
+    type: str
+    default: object
+    description: str
+    min: float = None
+    max: float = None
+    choices: tuple = None
+
+    def allowed(self):
+        """The allowed values in words, for error messages."""
+        if self.choices is not None:
+            return "one of " + ", ".join(map(str, self.choices))
+        if self.min is not None:
+            return f"a {self.type} in [{self.min}, {self.max}]"
+        return f"a {self.type}"
+
+
+SHARED = (
+    Param("map", STRING, "env_a", "a map name in config/maps/ or a path to a map YAML"),
+    Param("seed", INTEGER, 0, "seed of every random stream", 0, 2**31 - 1),
+    Param("trial", INTEGER, 0, "which trial's random streams a live session draws", 0, 1_000_000),
+    Param("gamma", DOUBLE, 0.9, "discount of Q-learning and of the true Q (the paper is silent)", 0.0, 1.0),
+    Param("max_moves", INTEGER, 40, "moves before an episode is truncated", 1, 10_000),
+)
+
+ENV_NODE = (
+    Param("mode", STRING, "lockstep", "lockstep: step after the teachers' feedback; paced: one action a tick",
+          choices=("lockstep", "paced")),
+    Param("feedback_timeout", DOUBLE, 2.0, "seconds a lockstep env waits for present teachers", 0.0, 3600.0),
+    Param("rate", DOUBLE, 2.0, "paced mode: actions applied per second", 0.01, 1000.0),
+    Param("episodes", INTEGER, 40, "episodes a session runs", 1, 1_000_000),
+)
+
+LEARNER_NODE = (
+    Param("algorithm", STRING, "dm_taps", "dm_taps, or plain Policy Shaping (the naive and single conditions)",
+          choices=("dm_taps", "plain")),
+    Param("learning_rate", DOUBLE, 0.7, "Q-learning step size (paper: 0.7)", 0.0, 1.0),
+    Param("tau", DOUBLE, 0.1, "Boltzmann temperature of pi_R (the paper is silent)", 1e-6, 1e6),
+    Param("theta", DOUBLE, 0.01, "constant exploration rate: a uniform action with this probability", 0.0, 1.0),
+    Param("confidence", DOUBLE, 1.0, "C, the confidence in the teachers' feedback (paper: 1)", 0.0, 1.0),
+    Param("q_init", STRING, "shared", "a teacher's Q_n: the global Q itself (Figure 2) or a copy of it",
+          choices=("shared", "copy")),
+    Param("f_init", STRING, "fresh", "a teacher's F_n on arrival: zero, or a copy of the global F",
+          choices=("fresh", "global")),
+    Param("update_q", STRING, "identity", "UPDATEQ on departure: Q_g = Q_n, or Alg. 2's min/max merge",
+          choices=("identity", "minmax")),
+    Param("update_f", STRING, "weighted", "UPDATEF on departure: F_g = F_n, or Alg. 3's F_g += max(w_n,0) F_n",
+          choices=("identity", "weighted")),
+    Param("tables_file", STRING, "", "npz of the global tables, loaded at start and saved on exit ('' = none)"),
+)
+
+TEACHER = (
+    Param("model", STRING, "perfect", "Section 4 preset", choices=("perfect", "biased", "random", "adversarial")),
+    Param("prefer", STRING, "right", "biased: the side of the goals it prefers (of the start column)",
+          choices=("left", "right")),
+    Param("rows", INTEGER_ARRAY, None, "biased: rows where the bias applies, perfect elsewhere (absent: all)",
+          0, 10_000),
+    Param("likelihood", DOUBLE, 0.9, "L: probability of giving feedback on a step", 0.0, 1.0),
+    Param("accuracy", DOUBLE, 1.0, "A: probability that a feedback agrees with the teacher's evaluation",
+          0.0, 1.0),
+    Param("threshold", STRING, "hard", "T(s): hard at max_a AE - margin, or soft (sigmoid)",
+          choices=("hard", "soft")),
+    Param("margin", DOUBLE, 0.0, "T(s) = max_a AE(s, a) - margin", 0.0, 1e6),
+    Param("temperature", DOUBLE, 0.1, "soft threshold: P(good) = sigmoid((AE - T) / temperature)", 1e-6, 1e6),
+    Param("decay", DOUBLE, 1.0, "diminishing returns: p = likelihood * decay ** episode", 0.0, 1.0),
+    Param("join_episode", INTEGER, 0, "first episode with this teacher", 0, 1_000_000),
+    Param("leave_episode", INTEGER, -1, "first episode without this teacher (-1: never leaves)", -1, 1_000_000),
+)
+
+MTAPS = (
+    Param("episodes", INTEGER, 40, "episodes of a session or of each experiment trial", 1, 1_000_000),
+    Param("trials", INTEGER, 40, "experiment: independent trials per condition", 1, 100_000),
+    Param("teachers", STRING_ARRAY, None, "session: the oracle sections to start"),
+    Param("conditions", MAPPING, None, "experiment: name -> {teachers: [...], learner overrides}"),
+)
+
+GROUPS = {"shared": SHARED, "env_node": ENV_NODE, "learner_node": LEARNER_NODE, "teacher": TEACHER,
+          "mtaps": MTAPS}
+
+
+def group(name):
+    """The parameters of one group by name: {param name: Param}."""
+    return {param.name: param for param in GROUPS[name]}
+
+
+def defaults(name):
+    return {param.name: param.default for param in GROUPS[name]}

@@ -1,0 +1,49 @@
+"""Policy Shaping (Griffith et al. 2013): the Q-policy, the feedback policy, their product, and the choice.
+
+Every function works on the last axis (actions) and broadcasts over any leading batch axes."""
+import numpy as np
+
+
+def boltzmann(q, tau):
+    """pi_R = softmax(Q / tau), shifted by the max so that it never overflows."""
+    z = np.asarray(q, dtype=float) / tau
+    z = np.exp(z - z.max(axis=-1, keepdims=True))
+    return z / z.sum(axis=-1, keepdims=True)
+
+
+def feedback_policy(delta, confidence):
+    """pi_F = C^delta / (C^delta + (1-C)^delta), exact at C in {0, 1} and for any delta, never NaN.
+
+    Written as a logistic of delta * logit(C), which is the same ratio without overflow."""
+    delta = np.asarray(delta, dtype=float)
+    c = float(confidence)
+    if c >= 1.0 or c <= 0.0:
+        sign = np.sign(delta) if c >= 1.0 else -np.sign(delta)
+        return 0.5 + 0.5 * sign
+    x = delta * (np.log(c) - np.log1p(-c))
+    e = np.exp(-np.abs(x))
+    return np.where(x >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
+
+
+def shaped_policy(q, deltas, tau, confidence):
+    """pi = normalise(pi_R * prod_n pi_F(delta_n)); where the product is all zero, pi = pi_R.
+
+    `deltas` is a sequence of feedback tables' rows, one per present teacher (empty: pi = pi_R)."""
+    pi_r = boltzmann(q, tau)
+    product = pi_r.copy()
+    for delta in deltas:
+        product = product * feedback_policy(delta, confidence)
+    total = product.sum(axis=-1, keepdims=True)
+    safe_total = np.where(total > 0, total, 1.0)
+    return np.where(total > 0, product / safe_total, pi_r)
+
+
+def choose_action(pi, theta, u_explore, u_pick):
+    """With probability theta a uniform action, else the first whose cumulative pi exceeds u_pick."""
+    pi = np.asarray(pi)
+    num_actions = pi.shape[-1]
+    u_explore, u_pick = np.asarray(u_explore), np.asarray(u_pick)
+    random_action = np.minimum((u_pick * num_actions).astype(np.int64), num_actions - 1)
+    cumulative = np.cumsum(pi, axis=-1)
+    greedy_pick = np.minimum(np.sum(cumulative <= u_pick[..., None], axis=-1), num_actions - 1)
+    return np.where(u_explore < theta, random_action, greedy_pick)

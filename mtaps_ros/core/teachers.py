@@ -1,0 +1,98 @@
+"""Section 4's teacher model: Feedback = F(AE(s, a), T(s), eps), binary, given with probability p.
+
+One model, precomputed per map: P(good | s, a) from the action evaluation AE and the threshold T
+(a step for the hard threshold, a sigmoid for the soft one). A step's feedback is given when
+u_give < p = likelihood * decay**episode; it is +1 when u_sign < A * good + (1 - A) * (1 - good), else -1.
+Stateless given the uniforms, so the live oracle (a batch of one) and the runner share it."""
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import yaml
+
+from mtaps_ros.core import params as param_table
+from mtaps_ros.core.gridworld import true_q
+
+MODEL_KEYS = ("model", "prefer", "rows", "likelihood", "accuracy", "threshold", "margin", "temperature",
+              "decay")
+OPTIMAL_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class TeacherParams:
+    model: str = "perfect"
+    prefer: str = "right"
+    rows: tuple = None
+    likelihood: float = 0.9
+    accuracy: float = 1.0
+    threshold: str = "hard"
+    margin: float = 0.0
+    temperature: float = 0.1
+    decay: float = 1.0
+    join_episode: int = 0
+    leave_episode: int = -1
+
+
+def good_probability(action_evaluation, threshold, margin, temperature):
+    """P(the teacher judges (s, a) good): AE against T(s) = max_a AE - margin, hard or sigmoid."""
+    excess = action_evaluation - (action_evaluation.max(axis=1, keepdims=True) - margin)
+    if threshold == "hard":
+        return (excess >= -OPTIMAL_TOLERANCE).astype(float)
+    z = np.clip(excess / temperature, -500, 500)
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+class TeacherModel:
+    """A teacher of one map: respond() turns (states, actions, episode, uniforms) into {-1, 0, +1}."""
+
+    def __init__(self, params, grid, gamma):
+        self.params, self.grid, self.gamma = params, grid, gamma
+        self.good = self._good_table()
+        self.positive_probability = params.accuracy * self.good + (1 - params.accuracy) * (1 - self.good)
+
+    def _good_table(self):
+        p, grid = self.params, self.grid
+        if p.model == "random":
+            return np.full((grid.num_states, grid.num_actions), 0.5)
+        good = good_probability(true_q(grid, self.gamma), p.threshold, p.margin, p.temperature)
+        if p.model == "adversarial":
+            return 1.0 - good
+        if p.model == "biased":
+            side_q = true_q(grid.with_goals(grid.goals_on_side(p.prefer)), self.gamma)
+            side_good = good_probability(side_q, p.threshold, p.margin, p.temperature)
+            rows = np.arange(grid.num_states) // grid.cols
+            biased_here = np.ones(grid.num_states, bool) if p.rows is None else np.isin(rows, p.rows)
+            good = np.where(biased_here[:, None], side_good, good)
+        return good
+
+    def feedback_probability(self, episode):
+        """p: the chance of giving feedback at all in `episode` (diminishing returns when decay < 1)."""
+        return self.params.likelihood * self.params.decay ** episode
+
+    def respond(self, states, actions, episode, uniforms):
+        """Feedback values in {-1, 0, +1} (0: no feedback) for arrays of states and actions.
+
+        `uniforms[..., 0]` decides whether to give feedback, `uniforms[..., 1]` its sign."""
+        uniforms = np.asarray(uniforms)
+        gives = uniforms[..., 0] < self.feedback_probability(episode)
+        positive = uniforms[..., 1] < self.positive_probability[np.asarray(states), np.asarray(actions)]
+        return np.where(gives, np.where(positive, 1, -1), 0).astype(np.int8)
+
+    def describe(self):
+        """The model as YAML (TeacherEvent.description); teacher_from_description() loads it back."""
+        fields = asdict(self.params)
+        fields["rows"] = None if self.params.rows is None else list(self.params.rows)
+        return yaml.safe_dump({key: fields[key] for key in MODEL_KEYS if fields[key] is not None},
+                              sort_keys=False)
+
+
+def teacher_params(values):
+    """TeacherParams from a dict of teacher keys (unknown keys are ignored: node sections hold more)."""
+    known = {key: values[key] for key in param_table.group("teacher") if key in values}
+    if known.get("rows") is not None:
+        known["rows"] = tuple(int(r) for r in known["rows"])
+    return TeacherParams(**known)
+
+
+def teacher_from_description(description, grid, gamma):
+    """The TeacherModel that describe() wrote, on `grid`."""
+    return TeacherModel(teacher_params(yaml.safe_load(description) or {}), grid, gamma)
