@@ -65,3 +65,19 @@ def load_profiles(text, where):
         except (KeyError, TypeError, ValueError) as error:
             raise QosError(f"{where}: bad QoS profile {item!r}: {error}") from None
     return profiles
+
+
+def adapted_profile(offered, depth):
+    """One profile that every offered profile can serve (a recorder subscribing) or that stands for all of
+    them (a player publishing): reliable and transient_local only when every offer is, as rosbag2 adapts,
+    keep_last `depth`, liveliness and lease of the offers when they agree, else automatic and infinite."""
+    def every(key, value):
+        return bool(offered) and all(p[key] == value for p in offered)
+
+    leases = {(p["liveliness"], duration_ns(p["liveliness_lease_duration"])) for p in offered}
+    liveliness, lease_ns = leases.pop() if len(leases) == 1 else ("automatic", INFINITE_NS)
+    if liveliness not in ("automatic", "manual_by_topic"):
+        liveliness = "automatic"
+    return profile("reliable" if every("reliability", "reliable") else "best_effort",
+                   "transient_local" if every("durability", "transient_local") else "volatile",
+                   depth, "keep_last", liveliness, lease_ns)

@@ -1,0 +1,114 @@
+"""recorder: records every /mtaps/* topic of a live session into a bag (docs/DESIGN.md, Bags).
+
+    ros2 run mtaps_ros recorder --ros-args -p output:=bags/NAME
+
+Messages are taken as serialized CDR (no deserialise and reserialise) and written as they arrive. The
+ROS graph is polled, so topics that appear mid-session (a teacher's alive topic) are picked up; a teacher
+joining an existing topic is matched by DDS itself. Each subscription adapts to the QoS its publishers
+offer (transient_local included, so the EnvInfo and teacher events published before the recorder started
+still arrive). Ctrl-C or SIGTERM closes the bag; after a kill -9, `mtaps recover bags/NAME` repairs it."""
+import functools
+import importlib
+import time
+
+from mtaps_ros.bag import qos
+from mtaps_ros.core.params import DOUBLE, STRING, Param
+from mtaps_ros.nodes import runtime
+
+RECORDER = (
+    Param("output", STRING, "", "the bag directory to create, bags/NAME (default bags/mtaps_<date>_<time>)"),
+    Param("topic_prefix", STRING, "/mtaps", "record every topic under this namespace"),
+    Param("poll_period", DOUBLE, 0.25, "seconds between looks at the ROS graph for new topics", 0.01, 10.0),
+    Param("flush_period", DOUBLE, 0.5, "seconds between flushes to disk: what a kill -9 can lose", 0.01, 1.0),
+)
+# A deep reader queue: the recorder must never be the reason a message is missing from the bag.
+SUBSCRIPTION_DEPTH = 1000
+
+
+def default_output(now):
+    return time.strftime("bags/mtaps_%Y_%m_%d-%H_%M_%S", time.localtime(now))
+
+
+def topics_to_record(names_and_types, prefix, known):
+    """(topic, type) of every topic under `prefix` not in `known`, from get_topic_names_and_types();
+    a topic offered with several types cannot be one channel and is left out (listed second)."""
+    namespace = prefix.rstrip("/") + "/"
+    new, ambiguous = [], []
+    for topic, types in names_and_types:
+        if topic in known or not topic.startswith(namespace):
+            continue
+        (new if len(types) == 1 else ambiguous).append((topic, types[0] if len(types) == 1 else types))
+    return new, ambiguous
+
+
+def message_class(type_name):
+    """The generated Python class of 'pkg/msg/Type': rclpy needs its type support even for raw messages."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def build_node(options, source):
+    from rclpy.node import Node
+
+    from mtaps_ros.bag.writer import BagExistsError, BagWriter
+    from mtaps_ros.nodes import bag_qos
+
+    class Recorder(Node):
+        finished = False
+
+        def __init__(self):
+            super().__init__("recorder")
+            params = runtime.declare(self, RECORDER, source)
+            output = params["output"] or default_output(time.time())
+            try:
+                self.writer = BagWriter(output, flush_interval_s=params["flush_period"])
+            except (BagExistsError, OSError) as error:
+                raise runtime.BadInput(f"{source}: output: {error}") from None
+            self.prefix = params["topic_prefix"]
+            self.subscriptions_by_topic = {}
+            self.skipped = set()
+            self.poll()
+            self.create_timer(params["poll_period"], self.poll)
+            self.create_timer(params["flush_period"], self.writer.flush)
+            self.get_logger().info(f"recording {self.prefix}/* into {self.writer.bag_dir}")
+
+        def poll(self):
+            new, ambiguous = topics_to_record(self.get_topic_names_and_types(), self.prefix,
+                                              set(self.subscriptions_by_topic) | self.skipped)
+            for topic, types in ambiguous:
+                self.skipped.add(topic)
+                self.get_logger().warning(f"not recording {topic}: offered with several types {types}")
+            for topic, type_name in new:
+                self.subscribe(topic, type_name)
+
+        def subscribe(self, topic, type_name):
+            offers = self.get_publishers_info_by_topic(topic)
+            if not offers:
+                return      # only subscribers so far: nothing to record, and no QoS to match yet
+            try:
+                msg_type = message_class(type_name)
+            except (ImportError, AttributeError, ValueError) as error:
+                self.skipped.add(topic)
+                self.get_logger().warning(f"not recording {topic}: no type support for {type_name} ({error})")
+                return
+            offered = [bag_qos.to_dict(info.qos_profile) for info in offers]
+            self.writer.add_topic(topic, type_name, offered)
+            profile = bag_qos.from_dict(qos.adapted_profile(offered, SUBSCRIPTION_DEPTH))
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                msg_type, topic, functools.partial(self.receive, topic), profile, raw=True)
+            self.get_logger().info(f"recording {topic} ({type_name}, {profile.reliability.name.lower()}, "
+                                   f"{profile.durability.name.lower()})")
+
+        def receive(self, topic, cdr):
+            self.writer.write(topic, cdr, time.time_ns())
+
+        def close(self):
+            self.writer.close()
+            counts = ", ".join(f"{t} {r.message_count}" for t, r in sorted(self.writer.topics.items()))
+            self.get_logger().info(f"closed {self.writer.bag_dir}: {counts or 'no messages'}")
+
+    return Recorder()
+
+
+def main(argv=None):
+    return runtime.run("recorder", __doc__, RECORDER, build_node, argv)
