@@ -1,0 +1,111 @@
+"""A recorded session as the scorer, the comparer and the teacher fitter see it: the decoded messages of
+one bag, grouped by topic. Shared so that the three read a bag, and judge a bad one, the same way."""
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from mtaps_ros.bag.reader import BagReader, BagReadError
+
+TOPIC_ENV_INFO = "/mtaps/env/info"
+TOPIC_FEEDBACK = "/mtaps/feedback"
+TOPIC_TRANSITION = "/mtaps/transition"
+TOPIC_STATUS = "/mtaps/learner/status"
+TOPIC_EVENTS = "/mtaps/teacher_events"
+TOPIC_ACTION = "/mtaps/action"
+# What scoring reads; /mtaps/action adds nothing a Transition does not say, so it is never decoded.
+SCORED_TOPICS = (TOPIC_ENV_INFO, TOPIC_FEEDBACK, TOPIC_TRANSITION, TOPIC_STATUS, TOPIC_EVENTS)
+
+ARRIVE, LEAVE, LOST = 0, 1, 2
+ABSTAIN = 0
+
+
+class BagError(Exception):
+    """A bag that cannot be scored; the message names the file and what is wrong with it."""
+
+
+@dataclass
+class Session:
+    """The decoded messages of one bag. `cut` says where a truncated bag ends (None when it is whole)."""
+    path: str
+    env_info: object
+    feedback: list = field(default_factory=list)
+    transitions: list = field(default_factory=list)
+    statuses: list = field(default_factory=list)
+    events: list = field(default_factory=list)
+    cut: str | None = None
+
+    @property
+    def name(self):
+        return Path(self.path).name.removesuffix(".mcap")
+
+    @property
+    def true_q(self):
+        info = self.env_info
+        return np.asarray(info.true_q, dtype=float).reshape(info.rows * info.cols, info.num_actions)
+
+
+def session_from_messages(path, messages, cut=None):
+    """Group `(topic, decoded message)` pairs into a Session; refuses a bag without EnvInfo."""
+    by_topic = {topic: [] for topic in SCORED_TOPICS}
+    for topic, message in messages:
+        if topic in by_topic:
+            by_topic[topic].append(message)
+    if not by_topic[TOPIC_ENV_INFO]:
+        where = f" (truncated: {cut})" if cut else ""
+        raise BagError(f"{path}: no EnvInfo on {TOPIC_ENV_INFO}{where}; cannot score a bag without the true Q")
+    return Session(path=str(path), env_info=by_topic[TOPIC_ENV_INFO][0], feedback=by_topic[TOPIC_FEEDBACK],
+                   transitions=by_topic[TOPIC_TRANSITION], statuses=by_topic[TOPIC_STATUS],
+                   events=by_topic[TOPIC_EVENTS], cut=cut)
+
+
+def load_session(path):
+    """Read a bag (a directory or a bare .mcap) into a Session. A file cut short is read up to the cut and
+    says so in `cut`; anything unreadable is a BagError naming the file."""
+    try:
+        reader = BagReader(path)
+        messages = [(m.topic, m.message) for m in reader.messages(SCORED_TOPICS)]
+    except BagReadError as error:
+        raise BagError(str(error)) from None
+    except Exception as error:  # a decoder meeting garbage raises whatever struct or the codec raises
+        raise BagError(f"{path}: cannot decode the bag ({type(error).__name__}: {error})") from None
+    cut = None
+    if reader.cut is not None:
+        cut = (f"truncated at byte {reader.cut.offset} of {reader.cut.file_size} "
+               f"({reader.cut.lost_bytes} bytes lost: {reader.cut.reason}); scored up to the cut")
+    return session_from_messages(path, messages, cut)
+
+
+def is_bag(path):
+    path = Path(path)
+    return path.suffix == ".mcap" and path.is_file() or path.is_dir() and (
+        (path / "metadata.yaml").is_file() or any(path.glob("*.mcap")))
+
+
+def find_bags(path):
+    """The bags at or below `path`, sorted. A file named on its own is taken as a bag (the reader then
+    says whether it is one)."""
+    path = Path(path)
+    if path.is_file() or is_bag(path):
+        return [path]
+    if not path.is_dir():
+        raise BagError(f"{path}: no such bag or directory")
+    children = [child for child in sorted(path.iterdir()) if child.is_dir() or child.suffix == ".mcap"]
+    return [bag for child in children for bag in find_bags(child)]
+
+
+def presence(events):
+    """Each teacher's presence as `{teacher_id: [(first_episode, end_episode or None), ...]}`, in arrival order.
+    A LEAVE or LOST ends the interval; so does an ARRIVE's announced leave_episode (0 means unannounced)."""
+    intervals = {}
+    for event in sorted(events, key=lambda e: e.episode):
+        spans = intervals.setdefault(event.teacher_id, [])
+        if event.kind == ARRIVE:
+            spans.append([event.episode, event.leave_episode or None])
+        elif spans and (spans[-1][1] is None or spans[-1][1] > event.episode):
+            spans[-1][1] = event.episode
+    return {teacher: [tuple(span) for span in spans] for teacher, spans in intervals.items()}
+
+
+def present_during(spans, episode):
+    return any(first <= episode and (end is None or episode < end) for first, end in spans)
