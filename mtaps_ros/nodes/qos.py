@@ -1,5 +1,7 @@
 """The QoS of every /mtaps topic (docs/DESIGN.md, Topics), in one place so that publishers, subscribers and
 the recorder always match: a mismatch in durability or reliability silently drops messages."""
+import re
+
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
@@ -31,6 +33,24 @@ TOPICS = {
 }
 
 
+# A teacher id is a ROS name token: it names the teacher's node and its alive topic.
+TEACHER_ID = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+
+
+def is_teacher_id(text):
+    return bool(TEACHER_ID.fullmatch(text))
+
+
 def alive_topic(teacher_id):
     """The per-teacher topic whose liveliness tells the learner the teacher process still runs."""
     return f"/mtaps/teachers/{teacher_id}/alive"
+
+
+def publisher(node, msg_type, name):
+    topic, profile = TOPICS[name]
+    return node.create_publisher(msg_type, topic, profile)
+
+
+def subscription(node, msg_type, name, callback, **kwargs):
+    topic, profile = TOPICS[name]
+    return node.create_subscription(msg_type, topic, callback, profile, **kwargs)

@@ -1,0 +1,36 @@
+"""Messages to and from core values: the only place that knows both the .msg fields and the core's dicts."""
+from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, TeacherTables
+
+from mtaps_ros.core import learner as core_learner
+
+EVENT_KINDS = {TeacherEvent.ARRIVE: core_learner.ARRIVE, TeacherEvent.LEAVE: core_learner.LEAVE,
+               TeacherEvent.LOST: core_learner.LOST}
+EVENT_NAMES = {TeacherEvent.ARRIVE: "ARRIVE", TeacherEvent.LEAVE: "LEAVE", TeacherEvent.LOST: "LOST"}
+
+
+def status_message(status, stamp, extra_rejected=None):
+    """LearnerStatus from core Learner.status(); `extra_rejected` adds the node's own refusals
+    (e.g. a Transition for a step the learner did not take) to the core's counters."""
+    extra = extra_rejected or {}
+    msg = LearnerStatus(
+        episode=status["episode"], num_states=status["num_states"], num_actions=status["num_actions"],
+        global_q=status["global_q"], global_f=status["global_f"],
+        teachers=[TeacherTables(teacher_id=t["teacher_id"], q=t["q"], f=t["f"], feedback_count=t["feedback_count"])
+                  for t in status["teachers"]],
+        merged_teacher_ids=status["merged_teacher_ids"], merged_weights=status["merged_weights"],
+        rejected_feedback=status["rejected_feedback"] + extra.get("feedback", 0),
+        rejected_transitions=status["rejected_transitions"] + extra.get("transitions", 0),
+        rejected_events=status["rejected_events"] + extra.get("events", 0))
+    msg.header.stamp = stamp
+    return msg
+
+
+def teacher_event(teacher_id, kind, episode, stamp, leave_episode=0, description=""):
+    msg = TeacherEvent(teacher_id=teacher_id, kind=kind, episode=episode, leave_episode=leave_episode,
+                       description=description)
+    msg.header.stamp = stamp
+    return msg
+
+
+def stamp_seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
