@@ -32,13 +32,11 @@ def grid_of(session):
         raise BagError(str(error)) from None
 
 
-def episode_rewards(transitions):
-    """(episodes, total reward of each), over every episode from 0 to the last one recorded."""
-    if not transitions:
-        return np.arange(0), np.zeros(0)
-    episodes = np.array([t.episode for t in transitions])
+def episode_totals(transitions):
+    """(total reward, moves) of every episode from 0 to the last one recorded."""
+    episodes = np.array([t.episode for t in transitions], dtype=np.int64)
     rewards = np.bincount(episodes, weights=[t.reward for t in transitions])
-    return np.arange(len(rewards)), rewards
+    return rewards, np.bincount(episodes, minlength=len(rewards))
 
 
 def agent_q(status):
@@ -120,8 +118,8 @@ def score_session(session):
     """Everything `mtaps score` reports about one session, as plain JSON-able values."""
     grid = grid_of(session)
     true_q = session.true_q
-    episodes, rewards = episode_rewards(session.transitions)
-    q_diff = q_difference_by_episode(session.statuses, true_q, grid, len(episodes))
+    rewards, steps = episode_totals(session.transitions)
+    q_diff = q_difference_by_episode(session.statuses, true_q, grid, len(rewards))
     dips = switch_dips(rewards, switch_episodes(session.events))
     finite = q_diff[np.isfinite(q_diff)]
     return {
@@ -130,11 +128,12 @@ def score_session(session):
         "map": session.env_info.map_name,
         "truncated": session.cut is not None,
         "cut": session.cut,
-        "episodes": len(episodes),
+        "episodes": len(rewards),
         "steps": len(session.transitions),
         "total_reward": float(rewards.sum()),
         "final_q_difference": float(finite[-1]) if len(finite) else None,
         "episode_reward": rewards.tolist(),
+        "episode_steps": steps.tolist(),
         "cumulative_reward": np.cumsum(rewards).tolist(),
         "q_difference": [None if np.isnan(v) else float(v) for v in q_diff],
         "teachers": teacher_stats(session, true_q),

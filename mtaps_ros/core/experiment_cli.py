@@ -17,17 +17,27 @@ def configure(parser):
     parser.add_argument("--jobs", type=int, default=1, help="processes, one condition each (default 1)")
     parser.add_argument("--conditions", nargs="+", metavar="NAME", help="run only these conditions")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--record", type=Path, metavar="DIR",
+                        help="also write one bag per condition and trial, DIR/CONDITION/trial_NNN (mtaps score)")
 
 
 def _run_one(job):
     """One condition in a worker process, with its own progress bar line."""
+    from contextlib import nullcontext
+
     from tqdm import tqdm
 
     from mtaps_ros.core.experiment import run_condition
-    config, name, trials, episodes, seed, position, quiet = job
+    config, name, trials, episodes, seed, position, quiet, record = job
+    if record is None:
+        recorder = nullcontext()
+    else:
+        from mtaps_ros.bag.headless import HeadlessRecorder
+        recorder = HeadlessRecorder(record, name, config.shared.max_moves)
     with tqdm(total=episodes, desc=f"{name:>8}", position=position, leave=True, disable=quiet,
-              file=sys.stderr) as bar:
-        return run_condition(config, name, trial_ids=range(trials), episodes=episodes, seed=seed, progress=bar)
+              file=sys.stderr) as bar, recorder as observer:
+        return run_condition(config, name, trial_ids=range(trials), episodes=episodes, seed=seed,
+                             observer=observer, progress=bar)
 
 
 def run(args):
@@ -58,7 +68,11 @@ def run(args):
     trials = args.trials or config.trials
     episodes = args.episodes or config.episodes
     seed = config.shared.seed if args.seed is None else args.seed
-    jobs = [(config, name, trials, episodes, seed, position, args.quiet) for position, name in enumerate(names)]
+    if args.record is not None and args.record.exists() and any(args.record.iterdir()):
+        print(f"mtaps experiment: --record {args.record} is not empty; bags are never overwritten", file=sys.stderr)
+        return 2
+    jobs = [(config, name, trials, episodes, seed, position, args.quiet, args.record)
+            for position, name in enumerate(names)]
     if args.jobs > 1 and len(jobs) > 1:
         import multiprocessing
         with multiprocessing.get_context("fork").Pool(min(args.jobs, len(jobs))) as pool:
