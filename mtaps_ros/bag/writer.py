@@ -99,8 +99,8 @@ class BagWriter:
         self._writer.start(profile="ros2", library=LIBRARY)
         self._schema_ids = {}
         self._channels = {}      # topic -> (channel id, TopicRecord)
-        self._start_ns = None
-        self._end_ns = 0
+        self.start_ns = None     # log times of the first and last message
+        self.end_ns = 0
         self._clock = clock
         self._flush_interval_s = flush_interval_s
         self._last_flush = clock()
@@ -122,14 +122,21 @@ class BagWriter:
             if known != type_name:
                 raise ValueError(f"{self.bag_dir}: topic {topic} is recorded as {known}, not {type_name}")
             return
-        if type_name not in self._schema_ids:
-            self._schema_ids[type_name] = self._writer.register_schema(
-                type_name, SchemaEncoding.ROS2, schema.msgdef_text(type_name).encode())
-        record = TopicRecord(topic, type_name, qos.dump_profiles(qos_profiles), schema.type_hash(type_name))
+        self.copy_channel(TopicRecord(topic, type_name, qos.dump_profiles(qos_profiles), schema.type_hash(type_name)),
+                          schema.msgdef_text(type_name))
+
+    def copy_channel(self, record, msgdef):
+        """Register a channel exactly as another bag recorded it (schema text, QoS text, hash): `mtaps recover`."""
+        if record.topic in self._channels:
+            raise ValueError(f"{self.bag_dir}: topic {record.topic} is already registered")
+        if record.type_name not in self._schema_ids:
+            self._schema_ids[record.type_name] = self._writer.register_schema(
+                record.type_name, SchemaEncoding.ROS2, msgdef.encode())
         channel_id = self._writer.register_channel(
-            topic, MessageEncoding.CDR, self._schema_ids[type_name],
+            record.topic, MessageEncoding.CDR, self._schema_ids[record.type_name],
             {"offered_qos_profiles": record.offered_qos_profiles, "topic_type_hash": record.type_hash})
-        self._channels[topic] = (channel_id, record)
+        self._channels[record.topic] = (channel_id, TopicRecord(record.topic, record.type_name,
+                                                                record.offered_qos_profiles, record.type_hash))
 
     def write(self, topic, cdr, log_time_ns, publish_time_ns=None):
         """Append one serialized message. log_time_ns is the receive time (> 0: readers such as rosbags
@@ -141,8 +148,8 @@ class BagWriter:
                                  log_time_ns if publish_time_ns is None else publish_time_ns,
                                  record.message_count)
         record.message_count += 1
-        self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
-        self._end_ns = max(self._end_ns, log_time_ns)
+        self.start_ns = log_time_ns if self.start_ns is None else min(self.start_ns, log_time_ns)
+        self.end_ns = max(self.end_ns, log_time_ns)
         if self._clock() - self._last_flush >= self._flush_interval_s:
             self.flush()
 
@@ -156,7 +163,7 @@ class BagWriter:
         self._last_flush = self._clock()
 
     def _metadata(self):
-        return bag_metadata(self.mcap_path.name, list(self.topics.values()), self._start_ns or 0, self._end_ns)
+        return bag_metadata(self.mcap_path.name, list(self.topics.values()), self.start_ns or 0, self.end_ns)
 
     def close(self):
         """Write the closing `rosbag2` record and the summary, then metadata.yaml. Safe to call twice."""

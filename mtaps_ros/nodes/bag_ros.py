@@ -1,5 +1,8 @@
-"""rclpy QoSProfile <-> the plain QoS dicts bags store (mtaps_ros/bag/qos.py), for the recorder and the
-player: the graph reports what publishers offer, a bag keeps it, a replay offers it again."""
+"""What the ROS shells of recording and replaying share: rclpy QoSProfile <-> the plain QoS dicts bags store
+(mtaps_ros/bag/qos.py), since the graph reports what publishers offer, a bag keeps it and a replay offers it
+again; and the generated class of a type name, whose type support rclpy needs even for raw CDR."""
+import importlib
+
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
@@ -22,3 +25,9 @@ def from_dict(profile):
                  if qos.duration_ns(profile[key]) != qos.INFINITE_NS}
     return QoSProfile(**{key: policy[profile[key].upper()] for key, policy in _POLICIES.items()},
                       depth=profile["depth"], **durations)
+
+
+def message_class(type_name):
+    """The generated Python class of 'pkg/msg/Type'."""
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)

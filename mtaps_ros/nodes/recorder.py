@@ -8,7 +8,6 @@ joining an existing topic is matched by DDS itself. Each subscription adapts to 
 offer (transient_local included, so the EnvInfo and teacher events published before the recorder started
 still arrive). Ctrl-C or SIGTERM closes the bag; after a kill -9, `mtaps recover bags/NAME` repairs it."""
 import functools
-import importlib
 import time
 
 from mtaps_ros.bag import qos
@@ -41,17 +40,11 @@ def topics_to_record(names_and_types, prefix, known):
     return new, ambiguous
 
 
-def message_class(type_name):
-    """The generated Python class of 'pkg/msg/Type': rclpy needs its type support even for raw messages."""
-    package, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
-
-
 def build_node(options, source):
     from rclpy.node import Node
 
     from mtaps_ros.bag.writer import BagExistsError, BagWriter
-    from mtaps_ros.nodes import bag_qos
+    from mtaps_ros.nodes import bag_ros
 
     class Recorder(Node):
         finished = False
@@ -86,14 +79,14 @@ def build_node(options, source):
             if not offers:
                 return      # only subscribers so far: nothing to record, and no QoS to match yet
             try:
-                msg_type = message_class(type_name)
+                msg_type = bag_ros.message_class(type_name)
             except (ImportError, AttributeError, ValueError) as error:
                 self.skipped.add(topic)
                 self.get_logger().warning(f"not recording {topic}: no type support for {type_name} ({error})")
                 return
-            offered = [bag_qos.to_dict(info.qos_profile) for info in offers]
+            offered = [bag_ros.to_dict(info.qos_profile) for info in offers]
             self.writer.add_topic(topic, type_name, offered)
-            profile = bag_qos.from_dict(qos.adapted_profile(offered, SUBSCRIPTION_DEPTH))
+            profile = bag_ros.from_dict(qos.adapted_profile(offered, SUBSCRIPTION_DEPTH))
             self.subscriptions_by_topic[topic] = self.create_subscription(
                 msg_type, topic, functools.partial(self.receive, topic), profile, raw=True)
             self.get_logger().info(f"recording {topic} ({type_name}, {profile.reliability.name.lower()}, "
