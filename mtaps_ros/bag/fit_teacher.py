@@ -1,0 +1,202 @@
+"""Fit the Section 4 teacher model to a recorded teacher (an oracle or a person) by maximum likelihood, and
+write it as an oracle_teacher params file: a "human-like oracle" cloned from the recording.
+
+Estimated: the likelihood of giving feedback and its decay over episodes (diminishing returns); what the
+teacher rewards (the optimal policy, a left or right preference and the rows it applies to, or nothing:
+random); the threshold T (hard or soft, margin, temperature) and the accuracy A, which together give the
+p(AE) curve. Also reported: agreement with the optimal policy and self-consistency (same answer to the
+same state and action). The YAML's comments carry the fit's numbers and the p(AE) curve."""
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from mtaps_ros.bag.session import ABSTAIN, BagError, presence, present_during
+
+ACCURACY_GRID = np.linspace(0.0, 1.0, 101)
+MARGINS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
+TEMPERATURES = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+DECAY_GRID = np.concatenate([np.linspace(0.5, 0.99, 50), np.linspace(0.9905, 1.0, 20)])
+LIKELIHOOD_GRID = np.linspace(0.0025, 1.0, 400)
+CHI2_1DF_95 = 3.841  # a decay is kept only when it beats decay = 1 by this likelihood-ratio statistic
+AE_BINS = (-np.inf, -1.5, -1.0, -0.5, -0.25, -1e-9, np.inf)
+
+
+def configure(parser):
+    parser.add_argument("bag", type=Path, help="a bag directory or .mcap file")
+    parser.add_argument("--teacher", required=True, help="the teacher id to fit (Feedback.teacher_id)")
+    parser.add_argument("--out", required=True, type=Path, help="the params YAML to write")
+    parser.add_argument("--name", help="node name (section) of the clone in the YAML (default: the teacher id)")
+
+
+def bernoulli_log_likelihood(p, hits, trials):
+    p = np.clip(p, 1e-12, 1 - 1e-12)
+    return hits * np.log(p) + (trials - hits) * np.log1p(-p)
+
+
+def fit_likelihood(episodes, judged):
+    """MLE of p = likelihood * decay ** episode from per-step 0/1 `judged` at `episodes`; decay stays 1
+    unless a likelihood-ratio test at 95% prefers it. Returns (likelihood, decay, log-likelihood)."""
+    unique, index = np.unique(episodes, return_inverse=True)
+    trials = np.bincount(index).astype(float)
+    hits = np.bincount(index, weights=judged)
+    p = LIKELIHOOD_GRID[:, None, None] * DECAY_GRID[None, :, None] ** unique[None, None, :]
+    total = bernoulli_log_likelihood(p, hits, trials).sum(axis=2)
+    constant_likelihood = hits.sum() / trials.sum()
+    constant = bernoulli_log_likelihood(constant_likelihood, hits.sum(), trials.sum())
+    best_l, best_d = np.unravel_index(np.argmax(total), total.shape)
+    if 2 * (total[best_l, best_d] - constant) < CHI2_1DF_95:
+        return float(constant_likelihood), 1.0, float(constant)
+    return float(LIKELIHOOD_GRID[best_l]), float(DECAY_GRID[best_d]), float(total[best_l, best_d])
+
+
+def fit_accuracy(good, positive):
+    """MLE of A for P(+1) = A * good + (1 - A) * (1 - good): a coarse grid, then a fine one around it."""
+    def log_likelihood(accuracies):
+        p = accuracies[:, None] * good[None, :] + (1 - accuracies[:, None]) * (1 - good[None, :])
+        return bernoulli_log_likelihood(p, positive[None, :], 1.0).sum(axis=1)
+
+    coarse = ACCURACY_GRID[np.argmax(log_likelihood(ACCURACY_GRID))]
+    fine = np.clip(np.linspace(coarse - 0.01, coarse + 0.01, 41), 0.0, 1.0)
+    values = log_likelihood(fine)
+    return float(fine[np.argmax(values)]), float(values.max())
+
+
+def candidate_models(grid):
+    """(teacher params without likelihood and accuracy, number of free parameters) for every preset shape
+    and threshold the fit considers: simplest first, so that ties go to the simpler model."""
+    from mtaps_ros.core.teachers import TeacherParams
+
+    shapes = [(TeacherParams(model="perfect"), 0)]
+    for prefer in ("right", "left"):
+        shapes.append((TeacherParams(model="biased", prefer=prefer), 1))
+        shapes += [(TeacherParams(model="biased", prefer=prefer, rows=tuple(range(k))), 2) for k in range(1, grid.rows)]
+    thresholds = [(dict(threshold="hard", margin=m), int(m > 0)) for m in MARGINS]
+    thresholds += [(dict(threshold="soft", margin=m, temperature=t), 2) for m in MARGINS for t in TEMPERATURES]
+    candidates = [(TeacherParams(model="random"), 0)]
+    candidates += [(replace(shape, **threshold), shape_k + threshold_k)
+                   for shape, shape_k in shapes for threshold, threshold_k in thresholds]
+    return candidates
+
+
+def fit_judgement(grid, gamma, states, actions, positive):
+    """The candidate (shape, threshold, accuracy) with the lowest AIC on the signs of the judged steps.
+    An accuracy below one half on the perfect shape is the adversarial preset with accuracy 1 - A."""
+    from mtaps_ros.core.teachers import TeacherModel
+
+    best = None
+    for params, free in candidate_models(grid):
+        good = TeacherModel(params, grid, gamma).good[states, actions]
+        accuracy, log_likelihood = fit_accuracy(good, positive)
+        if params.model == "random":
+            accuracy, free = 1.0, -1      # A does not enter a random teacher's likelihood
+        aic = 2 * (free + 1) - 2 * log_likelihood
+        if best is None or aic < best[0] - 1e-9:
+            best = (aic, replace(params, accuracy=accuracy), log_likelihood)
+    aic, params, log_likelihood = best
+    if params.model == "perfect" and params.accuracy < 0.5:
+        params = replace(params, model="adversarial", accuracy=1.0 - params.accuracy)
+    return params, log_likelihood, aic
+
+
+def consistency(states, actions, positive):
+    """Over (state, action) pairs judged more than once: the mean share of the majority answer."""
+    pairs = {}
+    for key, sign in zip(zip(states.tolist(), actions.tolist()), positive.tolist()):
+        pairs.setdefault(key, []).append(sign)
+    repeated = [max(np.mean(signs), 1 - np.mean(signs)) for signs in pairs.values() if len(signs) > 1]
+    return float(np.mean(repeated)) if repeated else None
+
+
+def p_ae_curve(action_evaluation, positive, predicted):
+    """Binned over AE(s, a) = Q*(s, a) - max_a Q*(s, .): the observed and the fitted P(+1 | AE)."""
+    bins = np.digitize(action_evaluation, AE_BINS[1:-1])
+    curve = []
+    for index in range(len(AE_BINS) - 1):
+        inside = bins == index
+        if inside.any():
+            curve.append({"ae_from": float(AE_BINS[index]), "ae_to": float(AE_BINS[index + 1]), "n": int(inside.sum()),
+                          "observed": float(positive[inside].mean()), "fitted": float(predicted[inside].mean())})
+    return curve
+
+
+def fit_session(session, teacher_id):
+    """The fitted TeacherParams of `teacher_id` in a Session and a report of the fit (plain values)."""
+    from mtaps_ros.bag.score import grid_of, optimal_actions
+    from mtaps_ros.core.teachers import TeacherModel
+
+    spans = presence(session.events).get(teacher_id)
+    given = [f for f in session.feedback if f.teacher_id == teacher_id and f.value != ABSTAIN]
+    if not given:
+        known = sorted({f.teacher_id for f in session.feedback} | set(presence(session.events)))
+        raise BagError(f"{session.path}: no feedback from teacher {teacher_id!r} to fit "
+                       f"(teachers in this bag: {', '.join(known) or 'none'})")
+    grid, true_q, gamma = grid_of(session), session.true_q, session.env_info.gamma
+    seen = [t for t in session.transitions if spans is None or present_during(spans, t.episode)]
+    judged_steps = {(f.episode, f.step) for f in given}
+    episodes = np.array([t.episode for t in seen])
+    likelihood, decay, likelihood_ll = fit_likelihood(episodes, np.array([(t.episode, t.step) in judged_steps
+                                                                          for t in seen], dtype=float))
+    states = np.array([f.state for f in given])
+    actions = np.array([f.action for f in given])
+    positive = np.array([f.value > 0 for f in given], dtype=float)
+    params, judgement_ll, aic = fit_judgement(grid, gamma, states, actions, positive)
+    first, end = spans[0] if spans else (0, None)
+    params = replace(params, likelihood=round(likelihood, 4), decay=round(decay, 4),
+                     accuracy=round(params.accuracy, 4), join_episode=int(first),
+                     leave_episode=-1 if end is None else int(end))
+    predicted = TeacherModel(params, grid, gamma).positive_probability[states, actions]
+    report = {
+        "bag": session.path, "teacher": teacher_id, "steps_present": len(seen), "judged": len(given),
+        "agreement_with_optimal": float(np.mean(positive.astype(bool) == optimal_actions(true_q)[states, actions])),
+        "consistency": consistency(states, actions, positive),
+        "log_likelihood_giving": likelihood_ll, "log_likelihood_sign": judgement_ll, "aic_sign": aic,
+        "p_ae": p_ae_curve((true_q - true_q.max(axis=1, keepdims=True))[states, actions], positive, predicted),
+        "truncated": session.cut,
+    }
+    return params, report
+
+
+def params_document(params, name):
+    """The oracle_teacher params file: {name: {ros__parameters: ...}}, keys of core/params.py's teacher
+    group only, and no empty or null entries (rcl's YAML parser cannot type them)."""
+    from dataclasses import asdict
+
+    values = {key: (list(value) if isinstance(value, tuple) else value) for key, value in asdict(params).items()
+              if value is not None}
+    return {name: {"ros__parameters": values}}
+
+
+def report_comments(report):
+    lines = [f"Fitted by `mtaps fit-teacher` from {report['bag']}, teacher {report['teacher']}:",
+             f"{report['judged']} feedbacks on {report['steps_present']} steps present; "
+             f"agreement with the optimal policy {report['agreement_with_optimal']:.3f}, "
+             f"consistency {report['consistency'] if report['consistency'] is None else round(report['consistency'], 3)}",
+             f"log-likelihood: giving {report['log_likelihood_giving']:.2f}, sign {report['log_likelihood_sign']:.2f} "
+             f"(AIC {report['aic_sign']:.2f})",
+             "p(AE) curve, AE = Q*(s,a) - max Q*(s,.): bin, n, observed P(+1), fitted P(+1)"]
+    lines += [f"  [{row['ae_from']:g}, {row['ae_to']:g}): n={row['n']}, observed {row['observed']:.3f}, "
+              f"fitted {row['fitted']:.3f}" for row in report["p_ae"]]
+    if report["truncated"]:
+        lines.append(f"bag {report['truncated']}")
+    return "".join(f"# {line}\n" for line in lines)
+
+
+def run(args):
+    import yaml
+
+    from mtaps_ros.bag.session import load_session
+
+    try:
+        params, report = fit_session(load_session(args.bag), args.teacher)
+    except BagError as error:
+        print(f"mtaps fit-teacher: {error}", file=sys.stderr)
+        return 2
+    document = params_document(params, args.name or args.teacher)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(report_comments(report) + yaml.safe_dump(document, sort_keys=False))
+    print(report_comments(report), end="")
+    print(yaml.safe_dump(document, sort_keys=False, default_flow_style=None), end="")
+    print(f"wrote {args.out}")
+    return 0
