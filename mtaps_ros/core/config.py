@@ -10,7 +10,7 @@ import yaml
 from mtaps_ros.core import params as param_table
 from mtaps_ros.core.gridworld import load_map
 from mtaps_ros.core.learner import LearnerParams
-from mtaps_ros.core.teachers import TeacherParams, teacher_params
+from mtaps_ros.core.teachers import teacher_params
 
 SHARED_SECTION, ENV_SECTION, LEARNER_SECTION, MTAPS_SECTION = "/**", "env_node", "learner_node", "mtaps"
 NODE_SECTIONS = (SHARED_SECTION, ENV_SECTION, LEARNER_SECTION, MTAPS_SECTION)
@@ -222,6 +222,3 @@ def scaled_schedule(teacher, episodes, configured_episodes):
     leave = -1 if teacher.leave_episode < 0 else int(round(teacher.leave_episode * scale))
     return int(round(teacher.join_episode * scale)), leave
 
-
-__all__ = ["Condition", "Config", "ConfigError", "SharedParams", "TeacherParams", "config_dir", "load_config",
-           "resolve_map", "scaled_schedule", "validate_section"]

@@ -22,11 +22,12 @@ CONDITION_ORDER = ("dm_taps", "single", "naive")
 
 @dataclass
 class ConditionResult:
-    """Per trial and episode: the episode's total reward and the Q-difference at its end."""
+    """Per trial and episode: the episode's total reward, its moves, and the Q-difference at its end."""
     name: str
     trial_ids: tuple
     rewards: np.ndarray  # (trials, episodes)
     q_diff: np.ndarray  # (trials, episodes)
+    steps: np.ndarray  # (trials, episodes) int
 
 
 def teacher_schedule(config, condition, episodes):
@@ -65,6 +66,7 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
             observer.env_info(trial, grid, gamma, q_star)
     rewards = np.zeros((batch, episodes))
     q_diff = np.zeros((batch, episodes))
+    steps = np.zeros((batch, episodes), dtype=np.int64)
     for episode in range(episodes):
         learner.begin_episode(episode)
         if observer is not None:
@@ -87,6 +89,7 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
             done = grid.terminal[next_states]
             learner.learn(states, actions, step_rewards, next_states, done, mask=active)
             rewards[:, episode] += np.where(active, step_rewards, 0.0)
+            steps[:, episode] += active
             if observer is not None:
                 report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,
                             step_rewards, next_states, done, step == max_moves - 1)
@@ -100,7 +103,7 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
                 observer.learner_status(trial, episode, learner.status(row))
         if progress is not None:
             progress.update(1)
-    return ConditionResult(condition_name, trial_ids, rewards, q_diff)
+    return ConditionResult(condition_name, trial_ids, rewards, q_diff, steps)
 
 
 def report_teacher_events(observer, trial_ids, schedule, models, episode):
@@ -184,6 +187,14 @@ def write_curves(path, results):
             stats = (result.rewards.mean(0), result.rewards.std(0), result.q_diff.mean(0), result.q_diff.std(0))
             for episode, row in enumerate(zip(*stats)):
                 writer.writerow([result.name, episode, *(f"{value:.6g}" for value in row)])
+
+
+def panel_title(config, names, trials):
+    """Figure 2's caption line: map, theta, and the teachers' L and A (of the first condition)."""
+    condition = config.conditions[names[0]]
+    teacher = config.teachers[condition.teachers[0]] if condition.teachers else None
+    teaching = f", L={teacher.likelihood:g}, A={teacher.accuracy:g}" if teacher else ""
+    return f"{config.shared.map}: theta={condition.learner.theta:g}{teaching}, {trials} trials"
 
 
 def write_figure(path, results, title):

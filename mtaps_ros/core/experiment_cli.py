@@ -42,7 +42,7 @@ def _run_one(job):
 
 def run(args):
     from mtaps_ros.core.config import ConfigError, load_config
-    from mtaps_ros.core.experiment import summary_document, write_curves, write_figure, write_summary
+    from mtaps_ros.core.experiment import panel_title, summary_document, write_curves, write_figure, write_summary
     from mtaps_ros.core.gridworld import MapError
 
     try:
@@ -82,8 +82,6 @@ def run(args):
     args.out.mkdir(parents=True, exist_ok=True)
     write_summary(args.out / "summary.json", summary_document(config, results, episodes, seed))
     write_curves(args.out / "curves.csv", results)
-    title = (f"{config.shared.map}: theta={results[0] and config.conditions[names[0]].learner.theta:g}, "
-             f"{trials} trials")
-    write_figure(args.out / "figure.png", results, title)
+    write_figure(args.out / "figure.png", results, panel_title(config, names, trials))
     print(f"wrote {args.out}/summary.json, curves.csv, figure.png")
     return 0

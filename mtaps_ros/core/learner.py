@@ -42,9 +42,8 @@ def agreement_weight(f_teacher, q_teacher):
 class TeacherSlot:
     """A present teacher's tables: Q_n (possibly the global Q itself) and F_n."""
 
-    def __init__(self, teacher_id, q, f, arrived_episode, leave_episode):
-        self.teacher_id, self.q, self.f = teacher_id, q, f
-        self.arrived_episode, self.leave_episode = arrived_episode, leave_episode
+    def __init__(self, teacher_id, q, f, arrived_episode):
+        self.teacher_id, self.q, self.f, self.arrived_episode = teacher_id, q, f, arrived_episode
         self.feedback_count = np.zeros(f.shape[0], dtype=np.int64)
 
 
@@ -110,7 +109,7 @@ class Learner:
         else:
             q = self.q_global if p.q_init == "shared" else self.q_global.copy()
             f = np.zeros_like(self.f_global) if p.f_init == "fresh" else self.f_global.copy()
-        self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f, episode, -1)
+        self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f, episode)
 
     def _apply_leave(self, teacher_id):
         slot = self.teachers.pop(teacher_id, None)
@@ -159,16 +158,15 @@ class Learner:
     def feedback(self, teacher_id, states, actions, values, mask=None):
         """Add feedback values (B,) in {-1, 0, +1} of a present teacher to its F; returns rows accepted."""
         states, actions, values, valid = self._checked(states, actions, values, mask)
+        valid &= (np.abs(values) <= 1) & (values == np.trunc(values))
         slot = self.teachers.get(teacher_id)
-        valid &= np.isin(values, (-1, 0, 1))
         if slot is None:
-            self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask)))
-            return np.zeros(self.batch, bool)
+            valid[:] = False
         self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask) & ~valid))
-        given = valid & (values != 0)
-        rows = self._rows[given]
-        np.add.at(slot.f, (rows, states[given], actions[given]), values[given])
-        slot.feedback_count += given
+        if slot is not None:
+            given = valid & (values != 0)
+            slot.f[self._rows, states, actions] += np.where(given, values, 0.0)
+            slot.feedback_count += given
         return valid
 
     def learn(self, states, actions, rewards, next_states, done, mask=None):
@@ -176,26 +174,33 @@ class Learner:
 
         Updates every present teacher's Q_n and the global Q when no teacher is present or Q is shared."""
         states, actions, rewards, valid = self._checked(states, actions, rewards, mask)
-        next_states = np.asarray(next_states, dtype=np.int64)
-        done = np.asarray(done, dtype=bool)
+        next_states = self._batch_array(next_states, np.int64)
         valid &= (next_states >= 0) & (next_states < self.num_states) & np.isfinite(rewards)
         self.rejected["transitions"] += int(np.count_nonzero(self._mask(mask) & ~valid))
-        rows = self._rows[valid]
-        s, a, r, s2, d = states[valid], actions[valid], rewards[valid], next_states[valid], done[valid]
+        next_states = np.where(valid, next_states, 0)
+        bootstrap = self.params.gamma * ~self._batch_array(done, bool)
+        step = self.params.learning_rate * valid
         tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
+        rows = self._rows
         for q in tables.values():
-            target = r + self.params.gamma * (~d) * q[rows, s2].max(axis=-1)
-            q[rows, s, a] += self.params.learning_rate * (target - q[rows, s, a])
+            target = np.where(valid, rewards, 0.0) + bootstrap * q[rows, next_states].max(axis=-1)
+            q[rows, states, actions] += step * (target - q[rows, states, actions])
         return valid
 
     def _mask(self, mask):
         return np.ones(self.batch, bool) if mask is None else np.asarray(mask, dtype=bool)
 
+    def _batch_array(self, values, dtype):
+        values = np.asarray(values, dtype=dtype)
+        return values if values.shape == (self.batch,) else np.broadcast_to(values, (self.batch,)).copy()
+
     def _checked(self, states, actions, values, mask):
-        """Arrays of B and the rows that are in range (out-of-range rows are left out, not an error)."""
-        states = np.broadcast_to(np.asarray(states, dtype=np.int64), (self.batch,))
-        actions = np.broadcast_to(np.asarray(actions, dtype=np.int64), (self.batch,))
-        values = np.broadcast_to(np.asarray(values, dtype=float), (self.batch,))
+        """Arrays of B and the rows that are in range (out-of-range rows are left out, not an error).
+
+        Rows left out get index 0 and contribute nothing, so every update is one fancy-indexed write."""
+        states = self._batch_array(states, np.int64)
+        actions = self._batch_array(actions, np.int64)
+        values = self._batch_array(values, float)
         valid = self._mask(mask) & (states >= 0) & (states < self.num_states)
         valid &= (actions >= 0) & (actions < self.num_actions)
         return np.where(valid, states, 0), np.where(valid, actions, 0), values, valid

@@ -1,0 +1,104 @@
+"""Maps: parsing, every error, the transition tables, value iteration on a tiny map, the shipped maps."""
+import numpy as np
+import pytest
+
+from mtaps_ros.core.config import config_dir
+from mtaps_ros.core.gridworld import MapError, load_map, parse_map, q_difference, true_q
+
+
+@pytest.mark.parametrize("grid, message", [
+    ("S.X\n..G", "unknown character 'X' at row 0, column 2"),
+    ("...\n..G", "exactly one start 'S', found 0"),
+    ("S.S\n..G", "exactly one start 'S', found 2"),
+    ("S..\n...", "no goal"),
+    ("S.H\n.HG\nH..", "no goal can be reached"),
+    ("S..\n..G.\n...", "ragged grid: row 1 has 4 cells, row 0 has 3"),
+    ("\n\n", "the grid is empty"),
+])
+def test_bad_maps_are_refused_naming_the_file_and_the_problem(tmp_path, grid, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\ngrid: |\n" + "".join(f"  {line}\n" for line in grid.split("\n")))
+    if not grid.strip():
+        path.write_text("name: bad\ngrid: ''\n")
+    with pytest.raises(MapError) as error:
+        load_map(path)
+    assert str(path) in str(error.value) and message in str(error.value)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("just: [a, list", "not valid YAML"), ("name: x\n", "needs a 'grid' key"), ("grid: [1, 2]", "block of text rows")])
+def test_map_files_that_are_not_maps_are_refused(tmp_path, text, message):
+    path = tmp_path / "odd.yaml"
+    path.write_text(text)
+    with pytest.raises(MapError, match=message):
+        load_map(path)
+
+
+def test_missing_map_file_is_refused_naming_it(tmp_path):
+    with pytest.raises(MapError, match="nowhere.yaml: cannot read"):
+        load_map(tmp_path / "nowhere.yaml")
+
+
+def test_transition_tables_follow_the_design():
+    grid = parse_map("S.G\n.H.")
+    up, right, down, left = range(4)
+    assert grid.next_state[0, up] == 0 and grid.next_state[0, left] == 0  # off the grid: stay
+    assert grid.next_state[0, right] == 1 and grid.next_state[1, down] == 4
+    assert grid.reward[1, right] == 1.0 and grid.reward[1, down] == -1.0 and grid.reward[0, down] == -0.5
+    np.testing.assert_array_equal(grid.terminal, [False, False, True, False, True, False])
+    assert grid.next_state[2, left] == 2 and grid.reward[2, left] == 0.0  # terminal: absorbing, no reward
+
+
+def test_value_iteration_on_a_tiny_map_matches_hand_computation():
+    grid = parse_map("S.G")
+    q = true_q(grid, 0.9)
+    # V(1) = 1 (right into the goal); Q(0, right) = -.5 + .9 * 1 = .4 = V(0); staying costs -.5 + .9 * V(s)
+    expected = np.array([
+        [-0.5 + 0.9 * 0.4, 0.4, -0.5 + 0.9 * 0.4, -0.5 + 0.9 * 0.4],
+        [-0.5 + 0.9 * 1.0, 1.0, -0.5 + 0.9 * 1.0, -0.5 + 0.9 * 0.4],
+        [0.0, 0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(q, expected, atol=1e-10)
+
+
+def test_q_difference_is_the_mse_over_non_terminal_states_single_and_batched():
+    grid = parse_map("S.G")
+    reference = np.zeros((3, 4))
+    q = np.zeros((3, 4))
+    q[0, 0], q[1, 3], q[2, 1] = 2.0, -1.0, 100.0  # the terminal state's error is left out
+    assert q_difference(q, reference, grid) == pytest.approx((4.0 + 1.0) / 8)
+    batched = q_difference(np.stack([q, reference]), reference, grid)
+    np.testing.assert_allclose(batched, [(4.0 + 1.0) / 8, 0.0])
+
+
+def greedy_path(grid, q, limit=50):
+    state, path = grid.start, [grid.start]
+    while not grid.terminal[state] and len(path) < limit:
+        state = int(grid.next_state[state, int(np.argmax(q[state]))])
+        path.append(state)
+    return path
+
+
+def optimal_paths(grid, q, goals, state=None):
+    """How many shortest optimal paths lead from the start into `goals`."""
+    state = grid.start if state is None else state
+    if state in goals:
+        return 1
+    if grid.terminal[state]:
+        return 0
+    best = np.flatnonzero(q[state] >= q[state].max() - 1e-9)
+    return sum(optimal_paths(grid, q, goals, int(grid.next_state[state, a])) for a in best)
+
+
+@pytest.mark.parametrize("name, moves, min_paths", [("env_a", 4, 1), ("env_b", 6, 3)])
+def test_shipped_maps_have_equally_short_optimal_paths_to_each_side(name, moves, min_paths):
+    grid = load_map(config_dir() / "maps" / f"{name}.yaml")
+    q = true_q(grid, 0.9)
+    for side in ("left", "right"):
+        side_goals = grid.goals_on_side(side)
+        side_q = true_q(grid.with_goals(side_goals), 0.9)
+        path = greedy_path(grid, side_q)
+        assert path[-1] in side_goals and len(path) - 1 == moves
+        assert optimal_paths(grid, q, set(side_goals)) >= min_paths
+    assert greedy_path(grid, q)[-1] in grid.goals
+    # from the start, optimal play reaches a goal on either side, never a hole
+    assert q[grid.start].max() == pytest.approx(true_q(grid.with_goals(grid.goals_on_side("left")), 0.9)[grid.start].max())
