@@ -1,0 +1,31 @@
+"""Bags made by the headless runner for the scoring tests: a config run in-process with the
+HeadlessRecorder observer, returning the runner's own results to check the bags' scores against."""
+import subprocess
+import sys
+from pathlib import Path
+
+from mtaps_ros.bag.headless import HeadlessRecorder
+from mtaps_ros.core.config import load_config
+from mtaps_ros.core.experiment import run_condition
+
+ROOT = Path(__file__).resolve().parent.parent
+SMOKE = ROOT / "config" / "experiments" / "smoke.yaml"
+MTAPS = Path(sys.prefix) / "bin" / "mtaps"
+
+
+def record(config_path, record_dir):
+    """Run every condition of `config_path` with bags in record_dir/CONDITION/trial_NNN; {name: result}."""
+    config = load_config(config_path)
+    results = {}
+    for name in config.conditions:
+        with HeadlessRecorder(record_dir, name, config.shared.max_moves) as observer:
+            results[name] = run_condition(config, name, observer=observer)
+    return config, results
+
+
+def mtaps(*args, check=True):
+    """Run the installed `mtaps` command; the CompletedProcess, with text output."""
+    done = subprocess.run([str(MTAPS), *map(str, args)], capture_output=True, text=True, timeout=300)
+    if check and done.returncode != 0:
+        raise AssertionError(f"mtaps {' '.join(map(str, args))} failed ({done.returncode}):\n{done.stderr}")
+    return done

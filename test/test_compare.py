@@ -1,0 +1,52 @@
+"""`mtaps compare`: a run of `mtaps experiment --record`, compared, gives the numbers of its summary.json;
+single bags and directories of bags become lines of a sessions panel."""
+import json
+
+import pytest
+
+from headless_bags import SMOKE, mtaps
+from mtaps_ros.bag.score import score_bags
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    root = tmp_path_factory.mktemp("experiment")
+    mtaps("experiment", SMOKE, "--out", root / "out", "--record", root / "fig", "--quiet", "--seed", "7")
+    return root
+
+
+def test_compare_of_a_recorded_run_equals_its_summary(experiment, tmp_path):
+    done = mtaps("compare", experiment / "fig", "--out", tmp_path)
+    summary = json.loads((experiment / "out" / "summary.json").read_text())
+    panel = json.loads((tmp_path / "compare.json").read_text())["panels"]["fig"]
+    assert panel["switch_episode"] == summary["config"]["switch_episode"]
+    assert panel["switch_window"] == summary["config"]["switch_window"]
+    assert set(panel["conditions"]) == set(summary["conditions"]) == {"naive", "single", "dm_taps"}
+    for name, expected in summary["conditions"].items():
+        compared = panel["conditions"][name]
+        assert compared["trials"] == summary["config"]["trials"]
+        for key, value in expected.items():
+            assert compared[key] == pytest.approx(value, rel=1e-12, abs=1e-15), (name, key)
+    curves = (tmp_path / "curves.csv").read_text().splitlines()
+    assert len(curves) == 1 + 3 * summary["config"]["episodes"]
+    assert (tmp_path / "figure.png").read_bytes()[:4] == b"\x89PNG"
+    assert "fig/dm_taps" in done.stdout
+
+
+def test_bags_and_directories_of_bags_are_session_lines(experiment, tmp_path):
+    one_bag = experiment / "fig" / "single" / "trial_000"
+    mtaps("compare", one_bag, experiment / "fig" / "naive", "--out", tmp_path)
+    panels = json.loads((tmp_path / "compare.json").read_text())["panels"]
+    assert list(panels) == ["sessions"]
+    lines = panels["sessions"]["conditions"]
+    assert set(lines) == {"trial_000", "naive"} and lines["naive"]["trials"] == 4
+    score = score_bags([one_bag])["bags"][0]
+    assert lines["trial_000"]["final_q_diff_mean"] == score["final_q_difference"]
+    assert lines["trial_000"]["cumulative_reward_mean"] == score["total_reward"]
+    assert lines["trial_000"]["final_q_diff_std"] == 0.0
+
+
+def test_no_bags_is_a_clear_error(tmp_path):
+    (tmp_path / "empty").mkdir()
+    done = mtaps("compare", tmp_path / "empty", "--out", tmp_path / "out", check=False)
+    assert done.returncode == 2 and "no bags found" in done.stderr and str(tmp_path / "empty") in done.stderr
