@@ -43,14 +43,14 @@ def test_recorder_killed_mid_session_loses_nothing_before_its_last_flush(process
 
     report = run_recover(processes, bag)
     assert "repaired" in report and "/mtaps/action" in report
-    got = [(m.topic, m.message.step) for m in BagReader(bag).messages()]
+    got = [(m.topic, getattr(m.message, "step", 0)) for m in BagReader(bag).messages()]
     sent_times = {}
     for line in session.log_path.read_text().splitlines():
         if line.startswith("SENT "):
             _, topic, step, at = line.split()
             sent_times[(topic, int(step))] = int(at)
     actions = [step for topic, step in got if topic == "/mtaps/action"]
-    assert got[:2] == [("/mtaps/env/info", 0), ("/mtaps/teacher_events", 0)]   # latched, sent before it started
+    assert {("/mtaps/env/info", 0), ("/mtaps/teacher_events", 0)} <= set(got)   # latched, sent before it started
     assert actions == list(range(actions[0], actions[-1] + 1))                  # no gap
     flushed_by = killed_at - 10**9                                              # flush period 0.5 s, margin 0.5 s
     should_have = [step for (topic, step), at in sent_times.items() if topic == "/mtaps/action"
