@@ -185,4 +185,5 @@ def q_difference(q, reference_q, grid):
     `q` may be one table (S, A) or a batch (B, S, A); the result is a float or a (B,) array."""
     live = ~grid.terminal
     error = np.asarray(q)[..., live, :] - np.asarray(reference_q)[live]
-    return np.mean(error ** 2, axis=(-2, -1))
+    # one contiguous axis per table, so a table's result does not depend on the batch it is in
+    return np.mean((error ** 2).reshape(error.shape[:-2] + (-1,)), axis=-1)

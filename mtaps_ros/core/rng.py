@@ -27,7 +27,9 @@ def _mix(z):
 
 
 def _keys(seed, trials, stream, episode):
-    keys = np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64)
+    """One key per trial: each part is folded into an already mixed key, so no two tuples collide by
+    arithmetic (seed ^ trial would)."""
+    keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
     for part in (np.asarray(trials, dtype=np.uint64), stream_key(stream), int(episode)):
         keys = _mix((keys ^ np.asarray(part, dtype=np.uint64)) + GOLDEN_GAMMA)
     return keys
