@@ -83,12 +83,12 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
                                                                teacher_uniforms[teacher_id][:, step])
                         for teacher_id in present}
             for teacher_id, values in feedback.items():
-                learner.feedback(teacher_id, states, actions, values, mask=active)
+                learner.apply_feedback(teacher_id, states, actions, values * active)
             next_states = grid.next_state[states, actions]
             step_rewards = grid.reward[states, actions]
             done = grid.terminal[next_states]
-            learner.learn(states, actions, step_rewards, next_states, done, mask=active)
-            rewards[:, episode] += np.where(active, step_rewards, 0.0)
+            learner.apply_transition(states, actions, step_rewards, next_states, done, active)
+            rewards[:, episode] += step_rewards * active
             steps[:, episode] += active
             if observer is not None:
                 report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,

@@ -156,36 +156,45 @@ class Learner:
         return choose_action(self.policy(states), self.params.theta, uniforms[:, 0], uniforms[:, 1])
 
     def feedback(self, teacher_id, states, actions, values, mask=None):
-        """Add feedback values (B,) in {-1, 0, +1} of a present teacher to its F; returns rows accepted."""
+        """Validated feedback (B,) in {-1, 0, +1} of a present teacher: bad rows or an absent teacher are
+        rejected and counted, never raised. Returns the rows accepted."""
         states, actions, values, valid = self._checked(states, actions, values, mask)
         valid &= (np.abs(values) <= 1) & (values == np.trunc(values))
-        slot = self.teachers.get(teacher_id)
-        if slot is None:
+        if teacher_id not in self.teachers:
             valid[:] = False
         self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask) & ~valid))
-        if slot is not None:
-            given = valid & (values != 0)
-            slot.f[self._rows, states, actions] += np.where(given, values, 0.0)
-            slot.feedback_count += given
+        if teacher_id in self.teachers:
+            self.apply_feedback(teacher_id, states, actions, np.where(valid, values, 0.0))
         return valid
 
-    def learn(self, states, actions, rewards, next_states, done, mask=None):
-        """One Q-learning step per row: Q[s,a] += lr (r + gamma (1 - done) max Q[s'] - Q[s,a]).
+    def apply_feedback(self, teacher_id, states, actions, values):
+        """F_n[s, a] += value on every row (0 = nothing): the update itself, for input valid by
+        construction (the runner); nodes call feedback()."""
+        slot = self.teachers[teacher_id]
+        slot.f[self._rows, states, actions] += values
+        slot.feedback_count += values != 0
 
-        Updates every present teacher's Q_n and the global Q when no teacher is present or Q is shared."""
+    def learn(self, states, actions, rewards, next_states, done, mask=None):
+        """Validated transitions (B,): out-of-range rows or non-finite rewards are rejected and counted.
+        Returns the rows accepted."""
         states, actions, rewards, valid = self._checked(states, actions, rewards, mask)
         next_states = self._batch_array(next_states, np.int64)
         valid &= (next_states >= 0) & (next_states < self.num_states) & np.isfinite(rewards)
         self.rejected["transitions"] += int(np.count_nonzero(self._mask(mask) & ~valid))
-        next_states = np.where(valid, next_states, 0)
-        bootstrap = self.params.gamma * ~self._batch_array(done, bool)
-        step = self.params.learning_rate * valid
-        tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
-        rows = self._rows
-        for q in tables.values():
-            target = np.where(valid, rewards, 0.0) + bootstrap * q[rows, next_states].max(axis=-1)
-            q[rows, states, actions] += step * (target - q[rows, states, actions])
+        self.apply_transition(states, actions, np.where(valid, rewards, 0.0), np.where(valid, next_states, 0),
+                              self._batch_array(done, bool), valid)
         return valid
+
+    def apply_transition(self, states, actions, rewards, next_states, done, weight):
+        """Q[s,a] += lr * weight * (r + gamma (1 - done) max Q[s'] - Q[s,a]) on every row (weight 0: no
+        change), in every present teacher's Q_n, or Q_g when none is present or Q is shared."""
+        bootstrap = self.params.gamma * ~done
+        step = self.params.learning_rate * weight
+        rows = self._rows
+        tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
+        for q in tables.values():
+            target = rewards + bootstrap * q[rows, next_states].max(axis=-1)
+            q[rows, states, actions] += step * (target - q[rows, states, actions])
 
     def _mask(self, mask):
         return np.ones(self.batch, bool) if mask is None else np.asarray(mask, dtype=bool)

@@ -45,5 +45,5 @@ def choose_action(pi, theta, u_explore, u_pick):
     u_explore, u_pick = np.asarray(u_explore), np.asarray(u_pick)
     random_action = np.minimum((u_pick * num_actions).astype(np.int64), num_actions - 1)
     cumulative = np.cumsum(pi, axis=-1)
-    greedy_pick = np.minimum(np.sum(cumulative <= u_pick[..., None], axis=-1), num_actions - 1)
+    greedy_pick = np.minimum((cumulative <= u_pick[..., None]).sum(axis=-1), num_actions - 1)
     return np.where(u_explore < theta, random_action, greedy_pick)
