@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from mtaps_ros.core.config import config_dir
+from mtaps_ros.core.config import ConfigError, config_dir
 from mtaps_ros.core.gridworld import load_map, true_q
 from mtaps_ros.core.rng import episode_uniforms
 from mtaps_ros.core.teachers import TeacherModel, TeacherParams, good_probability, teacher_from_description
@@ -89,3 +89,11 @@ def test_describe_round_trips_through_yaml():
     again = teacher_from_description(model.describe(), ENV_B, GAMMA)
     assert again.params == params
     np.testing.assert_array_equal(again.positive_probability, model.positive_probability)
+
+
+@pytest.mark.parametrize("description, message", [
+    ("model: wise\n", "described.model: not allowed: 'wise'"), ("likelihood: 2\n", "described.likelihood: out of range"),
+    ("[unclosed\n", "described: not valid YAML")])
+def test_a_bad_description_is_refused_naming_the_key(description, message):
+    with pytest.raises(ConfigError, match=message):
+        teacher_from_description(description, ENV_A, GAMMA, source="described")

@@ -4,11 +4,16 @@ Every function works on the last axis (actions) and broadcasts over any leading 
 import numpy as np
 
 
+def boltzmann_weights(q, tau):
+    """exp((Q - max Q) / tau): pi_R before normalising, shifted by the max so that it never overflows."""
+    q = np.asarray(q, dtype=float)
+    return np.exp((q - q.max(axis=-1, keepdims=True)) / tau)
+
+
 def boltzmann(q, tau):
-    """pi_R = softmax(Q / tau), shifted by the max so that it never overflows."""
-    z = np.asarray(q, dtype=float) / tau
-    z = np.exp(z - z.max(axis=-1, keepdims=True))
-    return z / z.sum(axis=-1, keepdims=True)
+    """pi_R = softmax(Q / tau)."""
+    weights = boltzmann_weights(q, tau)
+    return weights / weights.sum(axis=-1, keepdims=True)
 
 
 def feedback_policy(delta, confidence):
@@ -28,14 +33,14 @@ def feedback_policy(delta, confidence):
 def shaped_policy(q, deltas, tau, confidence):
     """pi = normalise(pi_R * prod_n pi_F(delta_n)); where the product is all zero, pi = pi_R.
 
-    `deltas` is a sequence of feedback tables' rows, one per present teacher (empty: pi = pi_R)."""
-    pi_r = boltzmann(q, tau)
-    product = pi_r.copy()
+    `deltas` is a sequence of feedback tables' rows, one per present teacher (empty: pi = pi_R).
+    pi_R's normaliser cancels, so the product starts from the unnormalised Boltzmann weights."""
+    weights = boltzmann_weights(q, tau)
+    product = weights
     for delta in deltas:
         product = product * feedback_policy(delta, confidence)
-    total = product.sum(axis=-1, keepdims=True)
-    safe_total = np.where(total > 0, total, 1.0)
-    return np.where(total > 0, product / safe_total, pi_r)
+    product = np.where(product.sum(axis=-1, keepdims=True) > 0, product, weights)
+    return product / product.sum(axis=-1, keepdims=True)
 
 
 def choose_action(pi, theta, u_explore, u_pick):

@@ -93,6 +93,12 @@ def teacher_params(values):
     return TeacherParams(**known)
 
 
-def teacher_from_description(description, grid, gamma):
-    """The TeacherModel that describe() wrote, on `grid`."""
-    return TeacherModel(teacher_params(yaml.safe_load(description) or {}), grid, gamma)
+def teacher_from_description(description, grid, gamma, source="TeacherEvent.description"):
+    """The TeacherModel that describe() wrote, on `grid`; ConfigError naming `source` and the key when the
+    YAML is not a valid teacher."""
+    from mtaps_ros.core.config import ConfigError, validate_section
+    try:
+        values = yaml.safe_load(description) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{source}: not valid YAML ({error})") from None
+    return TeacherModel(teacher_params(validate_section("teacher", values, source)), grid, gamma)
