@@ -6,6 +6,8 @@ Python loop. Also the wall time of the full Figure 2 reproduction (three panels,
 
 Usage: .venv/bin/python bench/experiment.py [--config FILE] [--reference-trials N] [--skip-panels]"""
 import argparse
+import contextlib
+import io
 import math
 import sys
 import tempfile
@@ -172,13 +174,21 @@ def measure(config, trials, reference_trials, episodes, seed):
     return {key: steps[key] / seconds[key] for key in steps}, agree, compared
 
 
+def time_runner(config, trials):
+    """env-steps/s of the runner over every condition with `trials` trials: how it scales with the batch."""
+    steps, start = 0, time.perf_counter()
+    for name in config.conditions:
+        steps += int(run_condition(config, name, trial_ids=range(trials)).steps.sum())
+    return steps / (time.perf_counter() - start)
+
+
 def time_panels(panels):
     """Wall time of `mtaps experiment` on each panel at full size (--jobs 2), in this process."""
     from mtaps_ros.core import experiment_cli
     parser = argparse.ArgumentParser()
     experiment_cli.configure(parser)
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory() as out:
+    with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
         for panel in panels:
             args = parser.parse_args([str(EXPERIMENTS / f"{panel}.yaml"), "--out", f"{out}/{panel}", "--jobs", "2",
                                       "--quiet"])
@@ -191,9 +201,11 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", type=Path, default=EXPERIMENTS / "fig2a.yaml", help="experiment to measure")
     parser.add_argument("--reference-trials", type=int, default=4, help="trials the slow reference runs")
+    parser.add_argument("--wide-trials", type=int, default=400, help="a larger batch, to show the scaling")
     parser.add_argument("--skip-panels", action="store_true", help="do not time the three Figure 2 panels")
     args = parser.parse_args(argv)
     config = load_config(args.config)
+    wide = time_runner(config, args.wide_trials)
     rates, agree, compared = measure(config, config.trials, args.reference_trials, config.episodes,
                                      config.shared.seed)
     print(f"config: {args.config} ({config.trials} trials x {config.episodes} episodes x "
@@ -202,6 +214,7 @@ def main(argv=None):
     if not args.skip_panels:
         print(f"full reproduction fig2a+fig2b+fig2c (40 trials, --jobs 2): {time_panels(('fig2a', 'fig2b', 'fig2c')):.1f} s")
     print(f"runner (batched over trials):       {rates['runner']:10,.0f} env-steps/s")
+    print(f"{f'runner with {args.wide_trials} trials:':36}{wide:10,.0f} env-steps/s")
     print(f"scalar Python loop, per trial:      {rates['scalar']:10,.0f} env-steps/s")
     print(f"batch-of-one loop (live learner):   {rates['batch_of_one']:10,.0f} env-steps/s")
     print(f"ratio runner/scalar loop: {rates['runner'] / rates['scalar']:.1f}x")
