@@ -48,7 +48,7 @@ class TeacherSlot:
 
 
 class Learner:
-    """B parallel learners on one grid; act/feedback/learn take arrays of B (a mask skips finished rows)."""
+    """B parallel learners on one grid; every per-step call takes arrays of B (a mask skips finished rows)."""
 
     def __init__(self, num_states, num_actions, params, batch=1):
         self.params, self.batch = params, batch
@@ -56,12 +56,12 @@ class Learner:
         self.q_global = np.zeros((batch, num_states, num_actions))
         self.f_global = np.zeros((batch, num_states, num_actions))
         self.teachers = {}  # teacher_id -> TeacherSlot, in order of arrival
-        self.pending = []  # (episode, order, kind, teacher_id, leave_episode)
+        self.pending = []  # (episode, order of arrival, kind, teacher_id)
         self.episode = -1
         self.merged_ids = []
         self.merged_weights = []  # one (B,) array per merge
         self.rejected = {"feedback": 0, "transitions": 0, "events": 0}
-        self._rows = np.arange(batch)
+        self._cell_offsets = np.arange(batch) * num_states
 
     # --- teacher events -------------------------------------------------------------------------------
     def arrive(self, teacher_id, episode, leave_episode=-1):
@@ -144,9 +144,9 @@ class Learner:
 
     def policy(self, states):
         """pi over actions for each row's state: (B, A)."""
-        rows = self._rows
-        q = self.acting_q()[rows, states]
-        deltas = [f[rows, states] for f in self.feedback_tables()]
+        cells = self._cells(states)
+        q = self._by_cell(self.acting_q()).take(cells, axis=0)
+        deltas = [self._by_cell(f).take(cells, axis=0) for f in self.feedback_tables()]
         return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
 
     def act(self, states, uniforms):
@@ -171,7 +171,8 @@ class Learner:
         """F_n[s, a] += value on every row (0 = nothing): the update itself, for input valid by
         construction (the runner); nodes call feedback()."""
         slot = self.teachers[teacher_id]
-        slot.f[self._rows, states, actions] += values
+        entries, f = self._entries(states, actions), slot.f.reshape(-1)
+        f.put(entries, f.take(entries) + values)
         slot.feedback_count += values != 0
 
     def learn(self, states, actions, rewards, next_states, done, mask=None):
@@ -190,11 +191,24 @@ class Learner:
         change), in every present teacher's Q_n, or Q_g when none is present or Q is shared."""
         bootstrap = self.params.gamma * ~done
         step = self.params.learning_rate * weight
-        rows = self._rows
+        entries, next_cells = self._entries(states, actions), self._cells(next_states)
         tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
         for q in tables.values():
-            target = rewards + bootstrap * q[rows, next_states].max(axis=-1)
-            q[rows, states, actions] += step * (target - q[rows, states, actions])
+            flat = q.reshape(-1)
+            current = flat.take(entries)
+            target = rewards + bootstrap * self._by_cell(q).take(next_cells, axis=0).max(axis=-1)
+            flat.put(entries, current + step * (target - current))
+
+    # Tables are contiguous (B, S, A); one row's (s, a) is entry (b * S + s) * A + a of the flat view.
+    # take/put on those indices do what q[rows, s, a] does at a fraction of the cost of fancy indexing.
+    def _cells(self, states):
+        return self._cell_offsets + states
+
+    def _entries(self, states, actions):
+        return (self._cell_offsets + states) * self.num_actions + actions
+
+    def _by_cell(self, table):
+        return table.reshape(-1, self.num_actions)
 
     def _mask(self, mask):
         return np.ones(self.batch, bool) if mask is None else np.asarray(mask, dtype=bool)
