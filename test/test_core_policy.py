@@ -71,3 +71,13 @@ def test_choose_action_explores_below_theta_and_follows_cumulative_pi_otherwise(
     # 0.1 -> cumulative [.1, .3, .6, 1.]: first exceeding 0.1 is action 1; exploring with u_pick .6 -> int(2.4) = 2
     np.testing.assert_array_equal(choose_action(pi, 0.1, u_explore, u_pick), [0, 1, 2, 3, 2])
     assert choose_action(np.array([0.25] * 4), 1.0, 0.0, 0.999999999) == 3
+
+
+def test_choose_action_frequencies_are_theta_mixed_with_pi():
+    rng = np.random.default_rng(1)
+    n, theta = 200_000, 0.2
+    pi = np.array([0.1, 0.6, 0.0, 0.3])
+    actions = choose_action(np.broadcast_to(pi, (n, 4)), theta, rng.random(n), rng.random(n))
+    expected = (1 - theta) * pi + theta / 4
+    measured = np.bincount(actions, minlength=4) / n
+    np.testing.assert_allclose(measured, expected, atol=4 * np.sqrt(0.25 / n))
