@@ -13,7 +13,6 @@ import yaml
 
 START, GOAL, HOLE, FREE = "S", "G", "H", "."
 CELL_KINDS = {START: "start", GOAL: "goal", HOLE: "hole", FREE: "free"}
-ACTION_NAMES = ("up", "right", "down", "left")
 MOVES = ((-1, 0), (0, 1), (1, 0), (0, -1))
 NUM_ACTIONS = len(MOVES)
 GOAL_REWARD, HOLE_REWARD, STEP_REWARD = 1.0, -1.0, -0.5
@@ -84,13 +83,6 @@ class GridMap:
     @property
     def goals(self):
         return self.states_of(GOAL)
-
-    @property
-    def holes(self):
-        return self.states_of(HOLE)
-
-    def row_of(self, state):
-        return state // self.cols
 
     def goals_on_side(self, side):
         """Goals left or right of the start column: what a biased teacher prefers."""

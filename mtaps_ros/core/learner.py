@@ -42,8 +42,8 @@ def agreement_weight(f_teacher, q_teacher):
 class TeacherSlot:
     """A present teacher's tables: Q_n (possibly the global Q itself) and F_n."""
 
-    def __init__(self, teacher_id, q, f, arrived_episode):
-        self.teacher_id, self.q, self.f, self.arrived_episode = teacher_id, q, f, arrived_episode
+    def __init__(self, teacher_id, q, f):
+        self.teacher_id, self.q, self.f = teacher_id, q, f
         self.feedback_count = np.zeros(f.shape[0], dtype=np.int64)
 
 
@@ -93,13 +93,13 @@ class Learner:
     def _apply_due(self, episode):
         due = sorted(event for event in self.pending if event[0] <= episode)
         self.pending = [event for event in self.pending if event[0] > episode]
-        for event_episode, _, kind, teacher_id in due:
+        for _, _, kind, teacher_id in due:
             if kind == ARRIVE:
-                self._apply_arrive(teacher_id, event_episode)
+                self._apply_arrive(teacher_id)
             else:
                 self._apply_leave(teacher_id)
 
-    def _apply_arrive(self, teacher_id, episode):
+    def _apply_arrive(self, teacher_id):
         if teacher_id in self.teachers:
             self.rejected["events"] += 1
             return
@@ -109,7 +109,7 @@ class Learner:
         else:
             q = self.q_global if p.q_init == "shared" else self.q_global.copy()
             f = np.zeros_like(self.f_global) if p.f_init == "fresh" else self.f_global.copy()
-        self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f, episode)
+        self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f)
 
     def _apply_leave(self, teacher_id):
         slot = self.teachers.pop(teacher_id, None)
