@@ -15,11 +15,12 @@ import numpy as np
 from mtaps_ros.bag.session import ABSTAIN, BagError, presence, present_during
 
 ACCURACY_GRID = np.linspace(0.0, 1.0, 101)
+LIKELIHOOD_GRID = np.linspace(0.0, 1.0, 201)
+DECAY_GRID = np.linspace(0.5, 1.0, 501)   # fine: likelihood and decay trade off along a narrow ridge
 MARGINS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.5)
 TEMPERATURES = (0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
-DECAY_GRID = np.concatenate([np.linspace(0.5, 0.99, 50), np.linspace(0.9905, 1.0, 20)])
-LIKELIHOOD_GRID = np.linspace(0.0025, 1.0, 400)
-CHI2_1DF_95 = 3.841  # a decay is kept only when it beats decay = 1 by this likelihood-ratio statistic
+REFINE_ROUNDS = 3     # each round searches a grid five times finer around the best point so far
+CHI2_1DF_99 = 6.635   # a decay is kept only when it beats decay = 1 by this likelihood-ratio statistic
 AE_BINS = (-np.inf, -1.5, -1.0, -0.5, -0.25, -1e-9, np.inf)
 
 
@@ -35,32 +36,68 @@ def bernoulli_log_likelihood(p, hits, trials):
     return hits * np.log(p) + (trials - hits) * np.log1p(-p)
 
 
+def grid_maximum(log_likelihood, grids, rounds=REFINE_ROUNDS):
+    """(argmax, max) of log_likelihood(*axes), vectorised over broadcast axes, on the product of 1-D grids,
+    then on grids five times finer around the best point, kept inside the first grids' ranges."""
+    bounds = [(grid[0], grid[-1]) for grid in grids]
+    for round_ in range(rounds + 1):
+        axes = np.meshgrid(*grids, indexing="ij")
+        values = log_likelihood(*axes)
+        best = np.unravel_index(np.argmax(values), values.shape)
+        point = [float(axis[best]) for axis in axes]
+        grids = [np.unique(np.clip(np.linspace(x - step, x + step, 11), lo, hi))
+                 for x, step, (lo, hi) in zip(point, [(g[-1] - g[0]) / max(len(g) - 1, 1) for g in grids], bounds)]
+    return point, float(values[best])
+
+
+def binomial_standard_errors(p, gradients, trials):
+    """Standard errors from the expected Fisher information of binomial counts with success probability
+    `p` (per cell) whose derivatives by each parameter are `gradients` (parameters x cells)."""
+    p = np.clip(p, 1e-12, 1 - 1e-12)
+    gradients = np.atleast_2d(gradients)
+    information = (gradients * (trials / (p * (1 - p)))) @ gradients.T
+    try:
+        return np.sqrt(np.clip(np.diag(np.linalg.inv(information)), 0.0, None)).tolist()
+    except np.linalg.LinAlgError:
+        return [None] * len(gradients)
+
+
 def fit_likelihood(episodes, judged):
     """MLE of p = likelihood * decay ** episode from per-step 0/1 `judged` at `episodes`; decay stays 1
-    unless a likelihood-ratio test at 95% prefers it. Returns (likelihood, decay, log-likelihood)."""
+    unless a likelihood-ratio test at 99% prefers it. Returns (likelihood, decay, standard errors,
+    log-likelihood)."""
     unique, index = np.unique(episodes, return_inverse=True)
     trials = np.bincount(index).astype(float)
     hits = np.bincount(index, weights=judged)
-    p = LIKELIHOOD_GRID[:, None, None] * DECAY_GRID[None, :, None] ** unique[None, None, :]
-    total = bernoulli_log_likelihood(p, hits, trials).sum(axis=2)
-    constant_likelihood = hits.sum() / trials.sum()
-    constant = bernoulli_log_likelihood(constant_likelihood, hits.sum(), trials.sum())
-    best_l, best_d = np.unravel_index(np.argmax(total), total.shape)
-    if 2 * (total[best_l, best_d] - constant) < CHI2_1DF_95:
-        return float(constant_likelihood), 1.0, float(constant)
-    return float(LIKELIHOOD_GRID[best_l]), float(DECAY_GRID[best_d]), float(total[best_l, best_d])
+
+    def log_likelihood(likelihood, decay):
+        p = likelihood[..., None] * decay[..., None] ** unique
+        return bernoulli_log_likelihood(p, hits, trials).sum(axis=-1)
+
+    constant = hits.sum() / trials.sum()
+    (likelihood, decay), best = grid_maximum(log_likelihood, [LIKELIHOOD_GRID, DECAY_GRID])
+    at_one = float(log_likelihood(np.array(constant), np.array(1.0)))
+    if 2 * (best - at_one) < CHI2_1DF_99:
+        (error,) = binomial_standard_errors(np.array([constant]), [[1.0]], np.array([trials.sum()]))
+        return float(constant), 1.0, {"likelihood": error, "decay": None}, at_one
+    p = likelihood * decay ** unique
+    errors = binomial_standard_errors(p, [decay ** unique, likelihood * unique * decay ** (unique - 1.0)], trials)
+    return likelihood, decay, dict(zip(("likelihood", "decay"), errors)), best
 
 
 def fit_accuracy(good, positive):
-    """MLE of A for P(+1) = A * good + (1 - A) * (1 - good): a coarse grid, then a fine one around it."""
-    def log_likelihood(accuracies):
-        p = accuracies[:, None] * good[None, :] + (1 - accuracies[:, None]) * (1 - good[None, :])
-        return bernoulli_log_likelihood(p, positive[None, :], 1.0).sum(axis=1)
+    """MLE of A for P(+1) = A * good + (1 - A) * (1 - good): (A, log-likelihood)."""
+    def log_likelihood(accuracy):
+        p = accuracy[..., None] * good + (1 - accuracy[..., None]) * (1 - good)
+        return bernoulli_log_likelihood(p, positive, 1.0).sum(axis=-1)
 
-    coarse = ACCURACY_GRID[np.argmax(log_likelihood(ACCURACY_GRID))]
-    fine = np.clip(np.linspace(coarse - 0.01, coarse + 0.01, 41), 0.0, 1.0)
-    values = log_likelihood(fine)
-    return float(fine[np.argmax(values)]), float(values.max())
+    (accuracy,), best = grid_maximum(log_likelihood, [ACCURACY_GRID])
+    return accuracy, best
+
+
+def accuracy_standard_error(good, accuracy):
+    (error,) = binomial_standard_errors(accuracy * good + (1 - accuracy) * (1 - good), [2 * good - 1], 1.0)
+    return error
 
 
 def candidate_models(grid):
@@ -81,23 +118,37 @@ def candidate_models(grid):
 
 
 def fit_judgement(grid, gamma, states, actions, positive):
-    """The candidate (shape, threshold, accuracy) with the lowest AIC on the signs of the judged steps.
-    An accuracy below one half on the perfect shape is the adversarial preset with accuracy 1 - A."""
+    """The candidate (shape, threshold, accuracy) with the lowest BIC on the signs of the judged steps (BIC,
+    not AIC: a hard threshold is the limit of a soft one, and AIC too often takes the soft one); a
+    soft threshold's margin and temperature are then refined off the candidate grid. An accuracy below one
+    half on the perfect shape is the adversarial preset with accuracy 1 - A."""
     from mtaps_ros.core.teachers import TeacherModel
+
+    def sign_fit(params):
+        return fit_accuracy(TeacherModel(params, grid, gamma).good[states, actions], positive)
 
     best = None
     for params, free in candidate_models(grid):
-        good = TeacherModel(params, grid, gamma).good[states, actions]
-        accuracy, log_likelihood = fit_accuracy(good, positive)
+        accuracy, log_likelihood = sign_fit(params)
         if params.model == "random":
             accuracy, free = 1.0, -1      # A does not enter a random teacher's likelihood
-        aic = 2 * (free + 1) - 2 * log_likelihood
-        if best is None or aic < best[0] - 1e-9:
-            best = (aic, replace(params, accuracy=accuracy), log_likelihood)
-    aic, params, log_likelihood = best
+        bic = (free + 1) * np.log(len(positive)) - 2 * log_likelihood
+        if best is None or bic < best[0] - 1e-9:
+            best = (bic, replace(params, accuracy=accuracy), log_likelihood)
+    bic, params, log_likelihood = best
+    if params.threshold == "soft":
+        def profile(margins, log_temperatures):
+            return np.vectorize(lambda m, t: sign_fit(replace(params, margin=m, temperature=np.exp(t)))[1])(
+                margins, log_temperatures)
+        (margin, log_temperature), refined = grid_maximum(profile, [
+            np.linspace(max(params.margin - 0.05, 0.0), params.margin + 0.05, 11),
+            np.log(params.temperature) + np.linspace(-0.7, 0.7, 11)], rounds=1)
+        params = replace(params, margin=margin, temperature=float(np.exp(log_temperature)))
+        params = replace(params, accuracy=sign_fit(params)[0])
+        bic, log_likelihood = bic - 2 * (refined - log_likelihood), refined
     if params.model == "perfect" and params.accuracy < 0.5:
         params = replace(params, model="adversarial", accuracy=1.0 - params.accuracy)
-    return params, log_likelihood, aic
+    return params, log_likelihood, bic
 
 
 def consistency(states, actions, positive):
@@ -136,22 +187,27 @@ def fit_session(session, teacher_id):
     seen = [t for t in session.transitions if spans is None or present_during(spans, t.episode)]
     judged_steps = {(f.episode, f.step) for f in given}
     episodes = np.array([t.episode for t in seen])
-    likelihood, decay, likelihood_ll = fit_likelihood(episodes, np.array([(t.episode, t.step) in judged_steps
-                                                                          for t in seen], dtype=float))
+    likelihood, decay, errors, likelihood_ll = fit_likelihood(
+        episodes, np.array([(t.episode, t.step) in judged_steps for t in seen], dtype=float))
     states = np.array([f.state for f in given])
     actions = np.array([f.action for f in given])
     positive = np.array([f.value > 0 for f in given], dtype=float)
-    params, judgement_ll, aic = fit_judgement(grid, gamma, states, actions, positive)
+    params, judgement_ll, bic = fit_judgement(grid, gamma, states, actions, positive)
     first, end = spans[0] if spans else (0, None)
-    params = replace(params, likelihood=round(likelihood, 4), decay=round(decay, 4),
-                     accuracy=round(params.accuracy, 4), join_episode=int(first),
+    model = TeacherModel(params, grid, gamma)
+    errors["accuracy"] = accuracy_standard_error(model.good[states, actions], params.accuracy)
+    def rounded(value):
+        return round(float(value), 4)
+    params = replace(params, likelihood=rounded(likelihood), decay=rounded(decay), accuracy=rounded(params.accuracy),
+                     margin=rounded(params.margin), temperature=rounded(params.temperature), join_episode=int(first),
                      leave_episode=-1 if end is None else int(end))
     predicted = TeacherModel(params, grid, gamma).positive_probability[states, actions]
     report = {
         "bag": session.path, "teacher": teacher_id, "steps_present": len(seen), "judged": len(given),
         "agreement_with_optimal": float(np.mean(positive.astype(bool) == optimal_actions(true_q)[states, actions])),
         "consistency": consistency(states, actions, positive),
-        "log_likelihood_giving": likelihood_ll, "log_likelihood_sign": judgement_ll, "aic_sign": aic,
+        "standard_errors": errors, "log_likelihood_giving": likelihood_ll, "log_likelihood_sign": judgement_ll,
+        "bic_sign": bic,
         "p_ae": p_ae_curve((true_q - true_q.max(axis=1, keepdims=True))[states, actions], positive, predicted),
         "truncated": session.cut,
     }
@@ -163,8 +219,13 @@ def params_document(params, name):
     group only, and no empty or null entries (rcl's YAML parser cannot type them)."""
     from dataclasses import asdict
 
+    unused = set()
+    if params.model != "biased":
+        unused |= {"prefer", "rows"}
+    if params.threshold != "soft":
+        unused.add("temperature")
     values = {key: (list(value) if isinstance(value, tuple) else value) for key, value in asdict(params).items()
-              if value is not None}
+              if value is not None and key not in unused}
     return {name: {"ros__parameters": values}}
 
 
@@ -173,8 +234,10 @@ def report_comments(report):
              f"{report['judged']} feedbacks on {report['steps_present']} steps present; "
              f"agreement with the optimal policy {report['agreement_with_optimal']:.3f}, "
              f"consistency {report['consistency'] if report['consistency'] is None else round(report['consistency'], 3)}",
+             "standard errors: " + ", ".join(f"{key} {value:.3g}" for key, value in report["standard_errors"].items()
+                                             if value is not None),
              f"log-likelihood: giving {report['log_likelihood_giving']:.2f}, sign {report['log_likelihood_sign']:.2f} "
-             f"(AIC {report['aic_sign']:.2f})",
+             f"(BIC {report['bic_sign']:.2f})",
              "p(AE) curve, AE = Q*(s,a) - max Q*(s,.): bin, n, observed P(+1), fitted P(+1)"]
     lines += [f"  [{row['ae_from']:g}, {row['ae_to']:g}): n={row['n']}, observed {row['observed']:.3f}, "
               f"fitted {row['fitted']:.3f}" for row in report["p_ae"]]
