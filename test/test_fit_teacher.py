@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 import yaml
 
-from headless_bags import mtaps, record
+from conftest import wait_for
+from headless_bags import MTAPS, mtaps, record
+from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.bag.fit_teacher import fit_session
 from mtaps_ros.bag.score import grid_of
 from mtaps_ros.bag.session import load_session
 from mtaps_ros.core.config import validate_section
-from mtaps_ros.core.teachers import TeacherModel, teacher_params
+from mtaps_ros.core.teachers import MODEL_KEYS, TeacherModel, teacher_params
 
 # Known oracles, each alone with a learner that explores (theta .3) so that every kind of action is judged.
 ORACLES = {
@@ -107,3 +109,31 @@ def test_unknown_teacher_is_a_clear_error(oracle_bags, tmp_path):
     done = mtaps("fit-teacher", oracle_bags["soft"], "--teacher", "nobody", "--out", tmp_path / "x.yaml", check=False)
     assert done.returncode == 2
     assert "nobody" in done.stderr and "soft" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_oracle_teacher_runs_the_fitted_file_as_it_is(oracle_bags, processes, tmp_path):
+    """The clone over real DDS: oracle_teacher started with the fitted file, given the recorded EnvInfo by
+    `mtaps play`, announces itself (ARRIVE, recorded by the recorder) with exactly the fitted model."""
+    clone = tmp_path / "clone.yaml"
+    mtaps("fit-teacher", oracle_bags["biased"], "--teacher", "biased", "--out", clone, "--name", "clone")
+    fitted = yaml.safe_load(clone.read_text())["clone"]["ros__parameters"]
+    bag = tmp_path / "live"
+    recorder = processes.node("recorder", "--ros-args", "-p", f"output:={bag}", "-p", "poll_period:=0.1")
+    teacher = processes.node("oracle_teacher", "--ros-args", "-r", "__node:=clone", "--params-file", clone)
+    wait_for(lambda: "recording /mtaps/teachers/clone/alive" in recorder.log_path.read_text(), 30,
+             message="the recorder to see the clone's heartbeat")
+    # slowed down so that the player, and with it its transient_local EnvInfo, outlives discovery
+    processes.start(MTAPS, "play", oracle_bags["biased"], "--topics", "/mtaps/env/info", "/mtaps/learner/status",
+                    "--rate", "0.005", name="play")
+
+    def arrivals():
+        if not (bag / f"{bag.name}_0.mcap").exists():
+            return []
+        return [m.message for m in BagReader(bag).messages(["/mtaps/teacher_events"])
+                if m.message.teacher_id == "clone" and m.message.kind == 0]
+    (arrive,) = wait_for(arrivals, 30, message="the clone's ARRIVE in the recorded bag")
+    assert teacher.poll() is None, teacher.log_path.read_text()
+    described = yaml.safe_load(arrive.description)
+    assert {key: described[key] for key in fitted if key in MODEL_KEYS} == \
+        {key: value for key, value in fitted.items() if key in MODEL_KEYS}
+    assert arrive.episode == fitted["join_episode"]
