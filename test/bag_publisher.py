@@ -28,8 +28,10 @@ def wait_matched(node, publisher, timeout=20.0):
 
 
 def pace(rate, index, start):
-    if rate > 0:
-        time.sleep(max(0.0, start + index / rate - time.monotonic()))
+    """Keep to `rate` on average; sleeping only when more than 1 ms ahead lets messages go in small bursts,
+    as a busy node sends them, instead of paying a sleep per message."""
+    if rate > 0 and (ahead := start + index / rate - time.monotonic()) > 0.001:
+        time.sleep(ahead)
 
 
 def session(node, args):

@@ -235,3 +235,27 @@ def test_a_truncated_file_yields_every_whole_message_before_the_cut(sample_bag, 
     got = list(reader.messages(raw=True))
     assert 0 < len(got) < len(whole) and got == whole[: len(got)]
     assert reader.cut.lost_bytes > 0 and reader.cut.offset + reader.cut.lost_bytes == len(data) // 2
+
+
+def test_adapted_profile_is_what_every_offer_can_serve():
+    volatile_offer = qos.profile(durability="volatile", depth=0, history="unknown")
+    latched_offer = qos.profile(durability="transient_local", depth=0, history="unknown")
+    lossy_offer = qos.profile(reliability="best_effort", depth=0, history="unknown")
+    both = qos.adapted_profile([latched_offer, volatile_offer], 1000)
+    assert (both["reliability"], both["durability"], both["history"], both["depth"]) == \
+        ("reliable", "volatile", "keep_last", 1000)
+    assert qos.adapted_profile([latched_offer], 5)["durability"] == "transient_local"
+    assert qos.adapted_profile([latched_offer, lossy_offer], 5)["reliability"] == "best_effort"
+    alive = qos.profile(lease_ns=10**9)
+    assert qos.duration_ns(qos.adapted_profile([alive], 1)["liveliness_lease_duration"]) == 10**9
+    assert qos.incompatibility(both, lossy_offer).startswith("it offers best_effort")
+    assert qos.incompatibility(qos.adapted_profile([latched_offer], 1), volatile_offer).startswith("it offers volatile")
+    assert qos.incompatibility(both, latched_offer) == ""
+
+
+def test_bad_qos_text_is_refused_naming_where():
+    with pytest.raises(qos.QosError, match="bag.mcap: /mtaps/x: offered_qos_profiles is not a list"):
+        qos.load_profiles("history: keep_last", "bag.mcap: /mtaps/x")
+    with pytest.raises(qos.QosError, match="here: bad QoS profile"):
+        qos.load_profiles("- {history: sometimes}", "here")
+    assert qos.load_profiles(qos.dump_profiles([ENV, STEP]), "x") == [ENV, STEP]

@@ -14,6 +14,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from conftest import EXE_DIR, wait_for
 from mtaps_ros.bag import qos
+from mtaps_ros.bag.headless import TOPICS as DESIGN_TOPICS
 from mtaps_ros.bag.reader import BagReader
 
 PUBLISHER = Path(__file__).with_name("bag_publisher.py")
@@ -61,8 +62,10 @@ def test_recorder_records_late_topics_and_latched_messages_and_closes_on_signal(
     got = recorded(bag)
     assert sorted(got) == sorted(expected)    # latched ones from before it started, and nothing twice
     topics = reader.topics()
-    assert set(topics) == {"/mtaps/env/info", "/mtaps/teacher_events", "/mtaps/action", "/mtaps/feedback",
-                           "/mtaps/teachers/late_teacher/alive"}
+    assert set(topics) == set(DESIGN_TOPICS) | {"/mtaps/teachers/late_teacher/alive"}   # the contract's at once
+    assert {t for t, r in topics.items() if r.message_count} == {
+        "/mtaps/env/info", "/mtaps/teacher_events", "/mtaps/action", "/mtaps/feedback",
+        "/mtaps/teachers/late_teacher/alive"}
     env_offer, = qos.load_profiles(topics["/mtaps/env/info"].offered_qos_profiles, "env")
     assert (env_offer["reliability"], env_offer["durability"]) == ("reliable", "transient_local")
     alive_offer, = qos.load_profiles(topics["/mtaps/teachers/late_teacher/alive"].offered_qos_profiles, "alive")

@@ -81,3 +81,12 @@ def adapted_profile(offered, depth):
     return profile("reliable" if every("reliability", "reliable") else "best_effort",
                    "transient_local" if every("durability", "transient_local") else "volatile",
                    depth, "keep_last", liveliness, lease_ns)
+
+
+def incompatibility(requested, offered):
+    """Why a subscription with `requested` cannot receive from a publisher offering `offered`, or ""."""
+    if requested["reliability"] == "reliable" and offered["reliability"] == "best_effort":
+        return "it offers best_effort, the recording subscribed reliable"
+    if requested["durability"] == "transient_local" and offered["durability"] == "volatile":
+        return "it offers volatile, the recording subscribed transient_local"
+    return ""

@@ -3,14 +3,18 @@
     ros2 run mtaps_ros recorder --ros-args -p output:=bags/NAME
 
 Messages are taken as serialized CDR (no deserialise and reserialise) and written as they arrive. The
-ROS graph is polled, so topics that appear mid-session (a teacher's alive topic) are picked up; a teacher
-joining an existing topic is matched by DDS itself. Each subscription adapts to the QoS its publishers
-offer (transient_local included, so the EnvInfo and teacher events published before the recorder started
-still arrive). Ctrl-C or SIGTERM closes the bag; after a kill -9, `mtaps recover bags/NAME` repairs it."""
+topics of docs/DESIGN.md are subscribed at once, with the QoS their publishers offer by that contract, so
+that a recorder started first misses nothing. The ROS graph is polled for any other topic under the
+prefix (a teacher's alive topic appearing mid-session), subscribed with QoS adapted to the offers of its
+publishers; a teacher joining an existing topic is matched by DDS itself. transient_local subscriptions
+still get the EnvInfo and teacher events published before the recorder started. A publisher whose offer
+a subscription cannot receive is reported once. Ctrl-C or SIGTERM closes the bag; after a kill -9,
+`mtaps recover bags/NAME` repairs it."""
 import functools
 import time
 
 from mtaps_ros.bag import qos
+from mtaps_ros.bag.headless import TOPICS as DESIGN_TOPICS
 from mtaps_ros.core.params import DOUBLE, STRING, Param
 from mtaps_ros.nodes import runtime
 
@@ -28,13 +32,16 @@ def default_output(now):
     return time.strftime("bags/mtaps_%Y_%m_%d-%H_%M_%S", time.localtime(now))
 
 
+def under(topic, prefix):
+    return topic.startswith(prefix.rstrip("/") + "/")
+
+
 def topics_to_record(names_and_types, prefix, known):
     """(topic, type) of every topic under `prefix` not in `known`, from get_topic_names_and_types();
     a topic offered with several types cannot be one channel and is left out (listed second)."""
-    namespace = prefix.rstrip("/") + "/"
     new, ambiguous = [], []
     for topic, types in names_and_types:
-        if topic in known or not topic.startswith(namespace):
+        if topic in known or not under(topic, prefix):
             continue
         (new if len(types) == 1 else ambiguous).append((topic, types[0] if len(types) == 1 else types))
     return new, ambiguous
@@ -59,7 +66,12 @@ def build_node(options, source):
                 raise runtime.BadInput(f"{source}: output: {error}") from None
             self.prefix = params["topic_prefix"]
             self.subscriptions_by_topic = {}
+            self.profiles = {}          # topic -> the QoS dict subscribed with
             self.skipped = set()
+            self.warned = set()
+            for topic, (type_name, offer) in DESIGN_TOPICS.items():
+                if under(topic, self.prefix):
+                    self.subscribe(topic, type_name, [offer])
             self.poll()
             self.create_timer(params["poll_period"], self.poll)
             self.create_timer(params["flush_period"], self.writer.flush)
@@ -72,28 +84,39 @@ def build_node(options, source):
                 self.skipped.add(topic)
                 self.get_logger().warning(f"not recording {topic}: offered with several types {types}")
             for topic, type_name in new:
-                self.subscribe(topic, type_name)
+                offers = self.get_publishers_info_by_topic(topic)
+                if offers:      # none: only subscribers so far, nothing to record and no QoS to match yet
+                    self.subscribe(topic, type_name, [bag_ros.to_dict(info.qos_profile) for info in offers])
+            for topic in set(self.profiles) - self.warned:
+                for info in self.get_publishers_info_by_topic(topic):
+                    problem = qos.incompatibility(self.profiles[topic], bag_ros.to_dict(info.qos_profile))
+                    if problem:
+                        self.warned.add(topic)
+                        self.get_logger().warning(f"cannot record {topic} from {info.node_name}: {problem}")
 
-        def subscribe(self, topic, type_name):
-            offers = self.get_publishers_info_by_topic(topic)
-            if not offers:
-                return      # only subscribers so far: nothing to record, and no QoS to match yet
+        def subscribe(self, topic, type_name, offered):
             try:
                 msg_type = bag_ros.message_class(type_name)
             except (ImportError, AttributeError, ValueError) as error:
                 self.skipped.add(topic)
                 self.get_logger().warning(f"not recording {topic}: no type support for {type_name} ({error})")
                 return
-            offered = [bag_ros.to_dict(info.qos_profile) for info in offers]
             self.writer.add_topic(topic, type_name, offered)
-            profile = bag_ros.from_dict(qos.adapted_profile(offered, SUBSCRIPTION_DEPTH))
+            self.profiles[topic] = qos.adapted_profile(offered, SUBSCRIPTION_DEPTH)
             self.subscriptions_by_topic[topic] = self.create_subscription(
-                msg_type, topic, functools.partial(self.receive, topic), profile, raw=True)
-            self.get_logger().info(f"recording {topic} ({type_name}, {profile.reliability.name.lower()}, "
-                                   f"{profile.durability.name.lower()})")
+                msg_type, topic, functools.partial(self.receive, topic), bag_ros.from_dict(self.profiles[topic]),
+                raw=True)
+            self.get_logger().info(f"recording {topic} ({type_name}, {self.profiles[topic]['reliability']}, "
+                                   f"{self.profiles[topic]['durability']})")
 
-        def receive(self, topic, cdr):
-            self.writer.write(topic, cdr, time.time_ns())
+        def receive(self, topic, cdr, info):
+            """Write a message with its middleware receive time, then every message already queued behind it:
+            an executor wake-up costs many times a take (bench/bag_io.py), so a burst is drained in one."""
+            self.writer.write(topic, cdr, info["received_timestamp"])
+            subscription = self.subscriptions_by_topic[topic]
+            with subscription.handle:
+                while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
+                    self.writer.write(topic, taken[0], taken[1]["received_timestamp"])
 
         def close(self):
             self.writer.close()

@@ -1,0 +1,181 @@
+"""Benchmark of bag I/O, measured side by side in one run (docs/DESIGN.md, Bags):
+
+1. Recording. A real recorder process records N Actions that a real rclpy publisher sends over DDS at a
+   rising rate (then as fast as it can), with the QoS of DESIGN.md (reliable, keep_last 100); each run
+   counts drops (recorded vs sent). The zero-drop throughput is the best recorded msg/s of a run without
+   drops. The same CDR bytes, read back from the bag, are then written by the raw `mcap` Writer (chunked,
+   uncompressed) and by BagWriter.write alone. Printed: msg/s of each, and the recorder against the raw
+   writer (target >= 0.8x) by wall clock and per CPU second of the recorder process.
+2. Scoring. `mtaps score` (mtaps_ros.bag.score.score_bags) against rosbags reading and decoding the same
+   bags (a headless `mtaps experiment --record` run): bag msg/s of each (target >= 1x).
+
+Usage: .venv/bin/python bench/bag_io.py [--messages N] [--rates R ...] [--trials T] [--domain ID]"""
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from mcap.writer import CompressionType, Writer
+
+ROOT = Path(__file__).resolve().parent.parent
+VENV = Path(sys.prefix)
+PUBLISHER = ROOT / "test" / "bag_publisher.py"
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_seconds(pid):
+    """User + system CPU time of a live process, from /proc."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+
+def ros_env(domain, log_dir):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(log_dir), AMENT_PREFIX_PATH=str(VENV), PYTHONPATH=str(ROOT))
+    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
+    return env
+
+
+def record_live(work, messages, rate, domain):
+    """Run recorder + publisher at `rate` msg/s (0: flat out); returns (bag, sent, recorded, wall_s,
+    recorder_cpu_s, publisher msg/s)."""
+    from mtaps_ros.bag.reader import BagReader
+
+    env = ros_env(domain, work / "ros_log")
+    bag = work / f"live_{rate}"
+    with open(work / "recorder.log", "w") as recorder_log, open(work / "publisher.log", "w") as publisher_log:
+        recorder = subprocess.Popen([VENV / "lib" / "mtaps_ros" / "recorder", "--ros-args", "-p", f"output:={bag}"],
+                                    env=env, stdout=recorder_log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            time.sleep(2.0)                     # let it start and join the graph
+            cpu_before = cpu_seconds(recorder.pid)
+            publisher = subprocess.run([sys.executable, PUBLISHER, "session", "--count", str(messages), "--rate", str(rate),
+                                        "--linger", "2"], env=env, stdout=publisher_log, stderr=subprocess.STDOUT,
+                                       timeout=600)
+            cpu_after = cpu_seconds(recorder.pid)
+        finally:
+            os.kill(recorder.pid, signal.SIGTERM)
+            recorder.wait(30)
+    if publisher.returncode != 0 or recorder.returncode != 0:
+        sys.exit(f"live run failed: see {work}/publisher.log and {work}/recorder.log")
+    sent = [line.split() for line in (work / "publisher.log").read_text().splitlines()
+            if line.startswith("SENT /mtaps/action")]
+    times = [m.log_time_ns for m in BagReader(bag).messages(["/mtaps/action"], raw=True)]
+    wall_s = (times[-1] - times[0]) / 1e9
+    publish_s = (int(sent[-1][3]) - int(sent[0][3])) / 1e9
+    return bag, len(sent), len(times), wall_s, cpu_after - cpu_before, len(sent) / publish_s
+
+
+def timed(write_all):
+    """(wall s, CPU s) of one call, best wall of three."""
+    runs = []
+    for _ in range(3):
+        wall, cpu = time.perf_counter(), time.process_time()
+        write_all()
+        runs.append((time.perf_counter() - wall, time.process_time() - cpu))
+    return min(runs)
+
+
+def write_raw_mcap(path, payloads, schema_text):
+    with open(path, "wb") as stream:
+        writer = Writer(stream, compression=CompressionType.NONE)
+        writer.start(profile="ros2")
+        schema_id = writer.register_schema("mtaps_interfaces/msg/Action", "ros2msg", schema_text.encode())
+        channel_id = writer.register_channel("/mtaps/action", "cdr", schema_id)
+        for index, (log_time, data) in enumerate(payloads):
+            writer.add_message(channel_id, log_time, data, log_time, index)
+        writer.finish()
+
+
+def write_bag(path, payloads):
+    from mtaps_ros.bag import qos
+    from mtaps_ros.bag.writer import BagWriter
+
+    with BagWriter(path) as writer:
+        writer.add_topic("/mtaps/action", "mtaps_interfaces/msg/Action", [qos.profile(depth=100)])
+        for log_time, data in payloads:
+            writer.write("/mtaps/action", data, log_time)
+
+
+def bench_recording(work, messages, rates, domain):
+    from mtaps_ros.bag import schema
+    from mtaps_ros.bag.reader import BagReader
+
+    print(f"recording: live recorder over DDS, {messages} Actions per run")
+    best = None
+    for rate in rates:
+        bag, sent, recorded, wall_s, cpu_s, sent_rate = record_live(work, messages, rate, domain)
+        print(f"  publisher asked {rate or 'max':>6} msg/s, sent {sent_rate:6.0f} msg/s: recorded {recorded}/{sent} "
+              f"(drops {sent - recorded}) at {recorded / wall_s:6.0f} msg/s, {recorded / cpu_s:6.0f} per recorder CPU s")
+        if sent == recorded and (best is None or recorded / wall_s > best[1]):
+            best = (bag, recorded / wall_s, recorded / cpu_s)
+    if best is None:
+        sys.exit("every live run dropped messages")
+    bag, live_rate, live_per_cpu = best
+    payloads = [(m.log_time_ns, m.message) for m in BagReader(bag).messages(["/mtaps/action"], raw=True)]
+    text = schema.msgdef_text("mtaps_interfaces/msg/Action")
+    counter = iter(range(10**6))
+    raw_wall, raw_cpu = timed(lambda: write_raw_mcap(work / f"raw{next(counter)}.mcap", payloads, text))
+    bag_wall, _ = timed(lambda: write_bag(work / f"bagwriter{next(counter)}", payloads))
+    n = len(payloads)
+    raw_rate, raw_per_cpu = n / raw_wall, n / raw_cpu
+    print(f"  the same {n} CDR payloads ({len(payloads[0][1])} bytes each), written in one process:")
+    print(f"  raw mcap Writer:                        {raw_rate:8.0f} msg/s ({raw_per_cpu:.0f} per CPU s)")
+    print(f"  BagWriter.write (the recorder's writes): {n / bag_wall:7.0f} msg/s   ratio {raw_wall / bag_wall:.2f}x")
+    print(f"  recorder, zero drops, wall clock:        {live_rate:7.0f} msg/s   ratio {live_rate / raw_rate:.2f}x "
+          f"(target >= 0.8x)")
+    print(f"  recorder, per its CPU second:            {live_per_cpu:7.0f} msg/s   ratio {live_per_cpu / raw_per_cpu:.2f}x")
+
+
+def bench_scoring(work, trials):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from mtaps_ros.bag.reader import BagReader
+    from mtaps_ros.bag.score import score_bags
+    from mtaps_ros.bag.session import SCORED_TOPICS, find_bags
+
+    record = work / "record"
+    subprocess.run([VENV / "bin" / "mtaps", "experiment", ROOT / "config" / "experiments" / "fig2a.yaml",
+                    "--trials", str(trials), "--conditions", "dm_taps", "--out", work / "experiment",
+                    "--record", record, "--quiet"], check=True, stdout=subprocess.DEVNULL)
+    bags = find_bags(record)
+    total = sum(r.message_count for bag in bags for r in BagReader(bag).topics().values())
+    scored = sum(r.message_count for bag in bags for t, r in BagReader(bag).topics().items() if t in SCORED_TOPICS)
+
+    def rosbags_decode(topics=None):
+        with AnyReader(bags, default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+            connections = [c for c in reader.connections if topics is None or c.topic in topics]
+            for connection, _, raw in reader.messages(connections):
+                reader.deserialize(raw, connection.msgtype)
+
+    score_s, _ = timed(lambda: score_bags([record]))
+    rosbags_all_s, _ = timed(rosbags_decode)
+    rosbags_scored_s, _ = timed(lambda: rosbags_decode(SCORED_TOPICS))
+    print(f"scoring, {len(bags)} bags of a headless dm_taps run, {total} messages ({scored} on scored topics)")
+    print(f"  mtaps score (score_bags):                 {total / score_s:9.0f} bag msg/s ({score_s:.2f} s)")
+    print(f"  rosbags read+decode, every message:       {total / rosbags_all_s:9.0f} bag msg/s ({rosbags_all_s:.2f} s)"
+          f"   ratio {rosbags_all_s / score_s:.2f}x (target >= 1x)")
+    print(f"  rosbags read+decode, the scored topics:   {total / rosbags_scored_s:9.0f} bag msg/s "
+          f"({rosbags_scored_s:.2f} s)   ratio {rosbags_scored_s / score_s:.2f}x")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--messages", type=int, default=30_000, help="Actions per live run (default 30000)")
+    parser.add_argument("--rates", type=int, nargs="+", default=[5000, 10000, 20000, 0],
+                        help="publisher rates of the live runs, msg/s, 0 = flat out (default 5000 10000 20000 0)")
+    parser.add_argument("--trials", type=int, default=4, help="trials of the headless run to score (default 4)")
+    parser.add_argument("--domain", type=int, default=87, help="ROS_DOMAIN_ID of the live run (default 87)")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp:
+        bench_recording(Path(tmp), args.messages, args.rates, args.domain)
+        bench_scoring(Path(tmp), args.trials)
+
+
+if __name__ == "__main__":
+    main()
