@@ -70,14 +70,15 @@ def topic_record(channel, schema):
 
 
 class BagReader:
-    """One bag. Iterate `messages()`; `topics()` gives each channel's TopicRecord with its message count."""
+    """One bag. Iterate `messages()`; `topics()` gives each channel's TopicRecord with its message count.
+    `decoder_factory` is an mcap DecoderFactory (default: mcap_ros2's)."""
 
-    def __init__(self, path):
+    def __init__(self, path, decoder_factory=None):
         self.path = Path(path)
         self.mcap_path = resolve_mcap(self.path)
         self.cut = None               # set by a pass that met an incomplete file
         self.metadata_records = []    # (name, dict) of every Metadata record met by the last pass
-        self._decoders = DecoderFactory()
+        self._decoders = decoder_factory or DecoderFactory()
         with open(self.mcap_path, "rb") as stream:
             if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
                 raise BagReadError(f"{self.mcap_path}: not an MCAP file (bad magic)")

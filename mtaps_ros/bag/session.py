@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mtaps_ros.bag.decode import FastDecoderFactory
 from mtaps_ros.bag.reader import BagReader, BagReadError
 
 TOPIC_ENV_INFO = "/mtaps/env/info"
@@ -63,7 +64,7 @@ def load_session(path):
     """Read a bag (a directory or a bare .mcap) into a Session. A file cut short is read up to the cut and
     says so in `cut`; anything unreadable is a BagError naming the file."""
     try:
-        reader = BagReader(path)
+        reader = BagReader(path, FastDecoderFactory())
         messages = [(m.topic, m.message) for m in reader.messages(SCORED_TOPICS)]
     except BagReadError as error:
         raise BagError(str(error)) from None
