@@ -84,6 +84,12 @@ def _raise_stop(signum, frame):
     raise _Stop()
 
 
+def catch_interrupts():
+    """Ctrl-C / SIGINT raises KeyboardInterrupt even when the parent started us with SIGINT ignored (a
+    background job of a non-interactive shell), so that stopping a node by pid with SIGINT works."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def run(prog, doc, params, build_node, argv=None, configure=None):
     """A node's main(): parse --help, start rclpy, build the node, spin it until it is finished, Ctrl-C or
     SIGTERM, then `node.close()` (save, LEAVE) while the middleware still runs. Returns the exit code."""
@@ -95,6 +101,7 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
     source = ", ".join(params_files(argv)) or "parameters"
     # Our own handlers: rclpy's would shut the context down before close() could publish LEAVE.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    catch_interrupts()
     previous_sigterm = signal.signal(signal.SIGTERM, _raise_stop)
     node = None
     try:
