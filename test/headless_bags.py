@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from mtaps_ros.bag.headless import HeadlessRecorder
 from mtaps_ros.core.config import load_config
 from mtaps_ros.core.experiment import run_condition
@@ -21,6 +23,14 @@ def record(config_path, record_dir):
         with HeadlessRecorder(record_dir, name, config.shared.max_moves) as observer:
             results[name] = run_condition(config, name, observer=observer)
     return config, results
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """The smoke experiment recorded once per test module: (record_dir, config, {condition: result})."""
+    record_dir = tmp_path_factory.mktemp("record")
+    config, results = record(SMOKE, record_dir)
+    return record_dir, config, results
 
 
 def mtaps(*args, check=True):

@@ -1,7 +1,6 @@
 """`mtaps fit-teacher`: bags made by known oracles (headless runner), fitted, give back the oracles'
 parameters within sampling error (the fit's own standard errors), and the YAML it writes is a params file
 that oracle_teacher runs as it is (over real DDS, checked through the recorder's bag)."""
-from collections import Counter
 
 import numpy as np
 import pytest

@@ -8,18 +8,11 @@ from rosbags.interfaces import Connection, ConnectionExtRosbag2
 from rosbags.rosbag2.storage_mcap import MCAPFile
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from headless_bags import SMOKE, mtaps, record
+from headless_bags import SMOKE, mtaps, recorded  # noqa: F401  (recorded: the module fixture)
 from mtaps_ros.bag.headless import TOPICS, trial_bag_path
 from mtaps_ros.bag.qos import load_profiles
 from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.core.gridworld import true_q
-
-
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    record_dir = tmp_path_factory.mktemp("record")
-    config, results = record(SMOKE, record_dir)
-    return record_dir, config, results
 
 
 def read_with_rosbags(path):

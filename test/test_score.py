@@ -8,18 +8,11 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from headless_bags import SMOKE, mtaps, record
+from headless_bags import mtaps, recorded  # noqa: F401  (recorded: the module fixture)
 from mtaps_ros.bag.score import score_bags
 from mtaps_ros.bag.session import BagError
 from mtaps_ros.bag.writer import BagWriter
 from mtaps_ros.core.experiment import dip_window, switch_dip, switch_episode
-
-
-@pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
-    record_dir = tmp_path_factory.mktemp("record")
-    config, results = record(SMOKE, record_dir)
-    return record_dir, config, results
 
 
 def test_rewards_q_difference_and_dips_are_the_runners(recorded):

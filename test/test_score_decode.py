@@ -1,8 +1,6 @@
 """The scorer's decoder (bag/decode.py) against mcap-ros2-support's own: every message of a headless bag,
 every type of the project, decodes to the same field values."""
-import pytest
-
-from headless_bags import SMOKE, record
+from headless_bags import recorded  # noqa: F401  (the module fixture)
 from mtaps_ros.bag.decode import FastDecoderFactory
 from mtaps_ros.bag.headless import TOPICS
 from mtaps_ros.bag.reader import BagReader
@@ -18,14 +16,8 @@ def fields(message):
     return {name: fields(getattr(message, name)) for name in names}
 
 
-@pytest.fixture(scope="module")
-def bag(tmp_path_factory):
-    record_dir = tmp_path_factory.mktemp("record")
-    record(SMOKE, record_dir)
-    return record_dir / "dm_taps" / "trial_001"
-
-
-def test_every_message_decodes_as_the_library_decodes_it(bag):
+def test_every_message_decodes_as_the_library_decodes_it(recorded):
+    bag = recorded[0] / "dm_taps" / "trial_001"
     library = list(BagReader(bag).messages())
     fast = list(BagReader(bag, FastDecoderFactory()).messages())
     assert {m.topic for m in fast} == set(TOPICS)
