@@ -121,12 +121,3 @@ def encoder(type_name):
 
     name = full_type(type_name)
     return serialize_dynamic(name, msgdef_text(name))[name]
-
-
-@functools.lru_cache(maxsize=None)
-def decoder(type_name):
-    """A function CDR bytes -> decoded message (attributes named as the fields), from msgdef_text."""
-    from mcap_ros2._dynamic import generate_dynamic
-
-    name = full_type(type_name)
-    return generate_dynamic(name, msgdef_text(name))[name]
