@@ -41,8 +41,8 @@ def ros_env(domain, log_dir):
 
 
 def record_live(work, messages, rate, domain):
-    """Run recorder + publisher at `rate` msg/s (0: flat out); returns (bag, sent, recorded, wall_s,
-    recorder_cpu_s, publisher msg/s)."""
+    """Run recorder + publisher at `rate` msg/s (0: flat out); returns (bag, sent, recorded, missing steps,
+    wall_s, recorder_cpu_s, publisher msg/s)."""
     from mtaps_ros.bag.reader import BagReader
 
     env = ros_env(domain, work / "ros_log")
@@ -64,10 +64,11 @@ def record_live(work, messages, rate, domain):
         sys.exit(f"live run failed: see {work}/publisher.log and {work}/recorder.log")
     sent = [line.split() for line in (work / "publisher.log").read_text().splitlines()
             if line.startswith("SENT /mtaps/action")]
-    times = [m.log_time_ns for m in BagReader(bag).messages(["/mtaps/action"], raw=True)]
-    wall_s = (times[-1] - times[0]) / 1e9
+    recorded = list(BagReader(bag).messages(["/mtaps/action"]))
+    wall_s = (recorded[-1].log_time_ns - recorded[0].log_time_ns) / 1e9
     publish_s = (int(sent[-1][3]) - int(sent[0][3])) / 1e9
-    return bag, len(sent), len(times), wall_s, cpu_after - cpu_before, len(sent) / publish_s
+    missing = sorted(set(range(len(sent))) - {m.message.step for m in recorded})
+    return bag, len(sent), len(recorded), missing, wall_s, cpu_after - cpu_before, len(sent) / publish_s
 
 
 def timed(write_all):
@@ -108,9 +109,10 @@ def bench_recording(work, messages, rates, domain):
     print(f"recording: live recorder over DDS, {messages} Actions per run")
     best = None
     for rate in rates:
-        bag, sent, recorded, wall_s, cpu_s, sent_rate = record_live(work, messages, rate, domain)
+        bag, sent, recorded, missing, wall_s, cpu_s, sent_rate = record_live(work, messages, rate, domain)
         print(f"  publisher asked {rate or 'max':>6} msg/s, sent {sent_rate:6.0f} msg/s: recorded {recorded}/{sent} "
-              f"(drops {sent - recorded}) at {recorded / wall_s:6.0f} msg/s, {recorded / cpu_s:6.0f} per recorder CPU s")
+              f"(drops {sent - recorded}) at {recorded / wall_s:6.0f} msg/s, {recorded / cpu_s:6.0f} per recorder CPU s"
+              + (f"; missing steps {missing[0]}..{missing[-1]}" if missing else ""))
         if sent == recorded and (best is None or recorded / wall_s > best[1]):
             best = (bag, recorded / wall_s, recorded / cpu_s)
     if best is None:
