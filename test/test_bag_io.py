@@ -260,35 +260,3 @@ def test_bad_qos_text_is_refused_naming_where():
         qos.load_profiles("- {history: sometimes}", "here")
     assert qos.load_profiles(qos.dump_profiles([ENV, STEP]), "x") == [ENV, STEP]
 
-
-def plain(value):
-    """A decoded message, ours (namedtuples) or mcap-ros2-support's (slotted namespaces), as dicts and lists."""
-    names = getattr(value, "_fields", None) or (getattr(value, "__slots__", None) if hasattr(value, "_type") else None)
-    if names:
-        return {name: plain(getattr(value, name)) for name in names}
-    if isinstance(value, (list, tuple)):
-        return [plain(item) for item in value]
-    return value
-
-
-def test_fast_decoders_equal_mcap_ros2_support_field_for_field():
-    from mcap_ros2._dynamic import generate_dynamic
-
-    from mtaps_ros.bag import cdr
-
-    for topic, type_name, _, message in sample_messages():
-        data = schema.encoder(type_name)(message)
-        reference = generate_dynamic(type_name, schema.msgdef_text(type_name))[type_name](data)
-        fast = cdr.decoder(type_name, schema.msgdef_text(type_name), fallback=None)(data)
-        assert plain(fast) == plain(reference), topic
-        assert plain(fast)["header"] == {"stamp": {"sec": 3, "nanosec": 4}, "frame_id": "grid"}
-
-
-def test_fast_decoders_leave_what_they_cannot_read_to_mcap_ros2_support():
-    from mtaps_ros.bag import cdr
-
-    assert cdr.decoder("pkg/msg/Wide", "wstring text\n", fallback=None) is None
-    assert cdr.decoder("pkg/msg/Bounded", "int32[<=3] values\n", fallback=None) is None
-    big_endian = cdr.decoder("pkg/msg/Plain", "int32 value\n", fallback=lambda data: "fallback")
-    assert big_endian(b"\x00\x00\x00\x00\x00\x00\x00\x07") == "fallback"
-    assert big_endian(b"\x00\x01\x00\x00\x07\x00\x00\x00").value == 7

@@ -13,7 +13,6 @@ from mcap.records import Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 
-from mtaps_ros.bag import cdr
 from mtaps_ros.bag.writer import TopicRecord
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -140,12 +139,11 @@ class BagReader:
                 channels[record.id] = record
 
     def _decoder(self, channel, schemas):
-        schema = schemas.get(channel.schema_id)
-        decode = self._decoders.decoder_for(channel.message_encoding, schema)
+        decode = self._decoders.decoder_for(channel.message_encoding, schemas.get(channel.schema_id))
         if decode is None:
             raise BagReadError(f"{self.mcap_path}: cannot decode {channel.topic} "
                                f"(encoding {channel.message_encoding!r}, schema id {channel.schema_id})")
-        return cdr.decoder(schema.name, schema.data.decode(), decode) or decode
+        return decode
 
     def topics(self):
         """topic -> TopicRecord (type, offered_qos_profiles, type hash, message count), from the summary of
