@@ -41,7 +41,9 @@ def node_commands(config_path, config, record_dir=None):
     commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}"])
                  for teacher in teachers]
     wait = ["-p", f"wait_for_teachers:=[{', '.join(teachers)}]"] if teachers else []
-    commands.append(("learner_node", [EXE_DIR / "learner_node", *ros_args, *wait]))
+    observers = 2 if record_dir else 1        # this session's observer, and the recorder
+    commands.append(("learner_node", [EXE_DIR / "learner_node", *ros_args, *wait,
+                                      "-p", f"wait_for_subscribers:={observers}"]))
     return commands
 
 
@@ -58,7 +60,7 @@ class SessionLog:
     transitions: list = field(default_factory=list)
     feedback: list = field(default_factory=list)
     events: list = field(default_factory=list)
-    status: dict = None
+    statuses: list = field(default_factory=list)
     final_transition_stamp: float = None
     last_status_stamp: float = None
 
@@ -68,7 +70,13 @@ class SessionLog:
             self.final_transition_stamp = stamp
 
     def add_status(self, status, stamp):
-        self.status, self.last_status_stamp = status, stamp
+        self.statuses.append(dict(status, stamp=stamp))
+        self.last_status_stamp = stamp
+
+    @property
+    def status(self):
+        """The learner's latest status (None before the first)."""
+        return self.statuses[-1] if self.statuses else None
 
     @property
     def complete(self):
@@ -121,7 +129,7 @@ class SessionLog:
 
     def to_json(self):
         return {"episodes": self.episodes, "rewards": self.rewards(), "transitions": self.transitions,
-                "feedback": self.feedback, "events": self.events, "final_status": self.status,
+                "feedback": self.feedback, "events": self.events, "statuses": self.statuses,
                 "feedback_counts": self.feedback_counts()}
 
 
@@ -139,14 +147,14 @@ def status_dict(msg):
     return row
 
 
-def make_observer(log):
+def make_observer(log, context=None):
     """An rclpy node that fills `log` from the session's topics."""
     from rclpy.node import Node
     from mtaps_interfaces.msg import Feedback, LearnerStatus, TeacherEvent, Transition
     from mtaps_ros.nodes import qos
     from mtaps_ros.nodes.convert import stamp_seconds
 
-    node = Node("mtaps_session")
+    node = Node("mtaps_session", context=context)
     qos.subscription(node, Transition, "transition", lambda m: log.add_transition(message_dict(
         m, ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated", "feedback_from")),
         stamp_seconds(m.header.stamp)))
@@ -199,8 +207,9 @@ class Children:
 
 def discovered(observer, config):
     """The observer sees the env's and every teacher's publishers. Until then it would miss their first
-    messages (measured: a participant that existed before the children discovered them a second or more
-    after they had discovered each other), so the learner, which starts the steps, is started after this."""
+    messages (a participant discovers one started after it only at its next announcement: see
+    mtaps_ros/nodes/__init__.py), so the learner, which starts the steps, is started after this, and waits
+    itself until its status has the observer (and recorder) as subscribers."""
     return (observer.count_publishers("/mtaps/transition") >= 1
             and observer.count_publishers("/mtaps/feedback") >= len(config.session_teachers))
 

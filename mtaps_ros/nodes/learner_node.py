@@ -23,7 +23,11 @@ from mtaps_interfaces.msg import Action, EnvInfo, Feedback, LearnerStatus, Teach
 
 WAIT_FOR_TEACHERS = table.Param("wait_for_teachers", table.STRING_ARRAY, None,
                                 "teacher ids whose ARRIVE the learner waits for before it acts (the session sets it)")
-PARAMS = table.SHARED + table.LEARNER_NODE + (WAIT_FOR_TEACHERS,)
+WAIT_FOR_SUBSCRIBERS = table.Param("wait_for_subscribers", table.INTEGER, 0,
+                                   "subscribers of /mtaps/learner/status (session observer, recorder) the learner "
+                                   "waits for before it acts, so that they miss no step", 0, 1000)
+PARAMS = table.SHARED + table.LEARNER_NODE + (WAIT_FOR_TEACHERS, WAIT_FOR_SUBSCRIBERS)
+SUBSCRIBER_POLL_S = 0.05
 LEARNER_KEYS = tuple(param.name for param in table.LEARNER_NODE)
 # A LEAVE sent just before a teacher exits may be handled after its liveliness lapse: wait this long first.
 LOST_GRACE_S = 0.25
@@ -59,6 +63,7 @@ class LearnerNode(Node):
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         qos.subscription(self, Transition, "transition", self.on_transition)
         qos.subscription(self, Feedback, "feedback", self.on_feedback)
+        self.subscriber_poll = self.create_timer(SUBSCRIBER_POLL_S, self.start_if_ready)
 
     def now(self):
         return self.get_clock().now().to_msg()
@@ -80,11 +85,16 @@ class LearnerNode(Node):
         self.start_if_ready()
 
     def start_if_ready(self):
-        """Start episode 0 once the map is known and every awaited teacher has arrived. Early events are
+        """Start episode 0 once the map is known, every awaited teacher has arrived and the awaited status
+        subscribers are matched. Early events are
         applied awaited teachers first, in wait_for_teachers order, as the headless runner schedules them."""
-        arrived = {msg.teacher_id for msg in self.early_events if msg.kind == TeacherEvent.ARRIVE}
-        if self.learner is None or not arrived.issuperset(self.waiting_for):
+        if self.early_events is None:
             return
+        arrived = {msg.teacher_id for msg in self.early_events if msg.kind == TeacherEvent.ARRIVE}
+        if (self.learner is None or not arrived.issuperset(self.waiting_for)
+                or self.status.get_subscription_count() < self.p["wait_for_subscribers"]):
+            return
+        self.subscriber_poll.cancel()
         order = {teacher_id: rank for rank, teacher_id in enumerate(self.waiting_for)}
         early = sorted(self.early_events, key=lambda m: (m.kind != TeacherEvent.ARRIVE,
                                                          order.get(m.teacher_id, len(order))))
