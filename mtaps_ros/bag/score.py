@@ -7,12 +7,15 @@ mcap-ros2-support, no ROS runtime. Writes OUT/score.json, OUT/episodes.csv, OUT/
 OUT/score.png. A truncated bag is scored up to the cut, and score.json says so."""
 import csv
 import json
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from mtaps_ros.bag.session import ARRIVE, ABSTAIN, BagError, presence, present_during
+
+MAX_LEGEND_ENTRIES = 12
 
 
 def configure(parser):
@@ -149,7 +152,17 @@ def score_bags(paths):
     bags = [bag for path in paths for bag in find_bags(path)]
     if not bags:
         raise BagError(f"no bags found in {', '.join(map(str, paths))}")
-    return {"bags": [score_session(load_session(bag)) for bag in bags]}
+    scores = [score_session(load_session(bag)) for bag in bags]
+    for score, label in zip(scores, bag_labels(bags)):
+        score["name"] = label
+    return {"bags": scores}
+
+
+def bag_labels(bags):
+    """Short unambiguous names: each bag's path below the deepest folder holding all of them
+    (dm_taps/trial_000 and naive/trial_000 of one recorded run), with .mcap dropped."""
+    root = Path(os.path.commonpath([Path(bag).resolve().parent for bag in bags]))
+    return [str(Path(bag).resolve().relative_to(root)).removesuffix(".mcap") for bag in bags]
 
 
 def write_csvs(scores, out):
@@ -189,7 +202,8 @@ def write_plot(scores, path):
                         (q_axis, "Q-table difference")):
         axis.set_title(title, fontsize=10)
         axis.set_xlabel("Episode")
-    reward_axis.legend(fontsize=7)
+    if len(scores["bags"]) <= MAX_LEGEND_ENTRIES:
+        reward_axis.legend(fontsize=7)
     rows = [(f"{score['name']}:{teacher}", stats) for score in scores["bags"]
             for teacher, stats in score["teachers"].items()]
     positions = np.arange(len(rows))
