@@ -23,19 +23,21 @@ def configure(parser):
 
 def group_inputs(inputs):
     """{panel: {line: [bag paths]}}: a bag is its own line in the sessions panel, a directory of bags one
-    line there, and a directory of condition directories a panel of its own."""
+    line there, and a directory of condition directories a panel of its own; named by their paths below
+    the folder they share, so that two trial_000 or two dm_taps stay apart."""
+    from mtaps_ros.bag.score import bag_labels
     from mtaps_ros.bag.session import find_bags, is_bag
 
     panels = {}
-    for path in inputs:
+    for path, label in zip(inputs, bag_labels(inputs)):
         if is_bag(path) or path.is_file():
-            panels.setdefault(SESSIONS_PANEL, {})[path.name.removesuffix(".mcap")] = [path]
+            panels.setdefault(SESSIONS_PANEL, {})[label] = [path]
             continue
         bags = find_bags(path)
         nested = any(bag.parent != path for bag in bags)
-        lines = panels.setdefault(path.name if nested else SESSIONS_PANEL, {})
+        lines = panels.setdefault(label if nested else SESSIONS_PANEL, {})
         for bag in bags:
-            lines.setdefault(bag.parent.name if nested else path.name, []).append(bag)
+            lines.setdefault(bag.parent.name if nested else label, []).append(bag)
     return panels
 
 
