@@ -39,11 +39,19 @@ def test_bags_and_directories_of_bags_are_session_lines(experiment, tmp_path):
     panels = json.loads((tmp_path / "compare.json").read_text())["panels"]
     assert list(panels) == ["sessions"]
     lines = panels["sessions"]["conditions"]
-    assert set(lines) == {"trial_000", "naive"} and lines["naive"]["trials"] == 4
+    assert set(lines) == {"single/trial_000", "naive"} and lines["naive"]["trials"] == 4
     score = score_bags([one_bag])["bags"][0]
-    assert lines["trial_000"]["final_q_diff_mean"] == score["final_q_difference"]
-    assert lines["trial_000"]["cumulative_reward_mean"] == score["total_reward"]
-    assert lines["trial_000"]["final_q_diff_std"] == 0.0
+    assert lines["single/trial_000"]["final_q_diff_mean"] == score["final_q_difference"]
+    assert lines["single/trial_000"]["cumulative_reward_mean"] == score["total_reward"]
+    assert lines["single/trial_000"]["final_q_diff_std"] == 0.0
+
+
+def test_same_named_bags_stay_apart(experiment, tmp_path):
+    bags = [experiment / "fig" / condition / "trial_000" for condition in ("dm_taps", "naive")]
+    mtaps("compare", *bags, "--out", tmp_path)
+    lines = json.loads((tmp_path / "compare.json").read_text())["panels"]["sessions"]["conditions"]
+    assert {name: line["bags"] for name, line in lines.items()} == {
+        "dm_taps/trial_000": [str(bags[0])], "naive/trial_000": [str(bags[1])]}
 
 
 def test_no_bags_is_a_clear_error(tmp_path):
