@@ -9,6 +9,7 @@ import yaml
 from conftest import wait_for
 from headless_bags import MTAPS, mtaps, record
 from mtaps_ros.bag.reader import BagReader
+from mtaps_ros.bag.writer import BagWriter
 from mtaps_ros.bag.fit_teacher import fit_session
 from mtaps_ros.bag.score import grid_of
 from mtaps_ros.bag.session import load_session
@@ -136,3 +137,17 @@ def test_oracle_teacher_runs_the_fitted_file_as_it_is(oracle_bags, processes, tm
     assert {key: described[key] for key in fitted if key in MODEL_KEYS} == \
         {key: value for key, value in fitted.items() if key in MODEL_KEYS}
     assert arrive.episode == fitted["join_episode"]
+
+
+def test_a_bag_with_feedback_but_no_steps_is_a_clear_error(oracle_bags, tmp_path):
+    """Only the EnvInfo and the Feedback of a recorded teacher: no steps to measure its likelihood against."""
+    cut = tmp_path / "feedback_only"
+    source = BagReader(oracle_bags["soft"])
+    with BagWriter(cut) as bag:
+        for topic, record in source.topics().items():
+            bag.add_topic(topic, record.type_name)
+        for message in source.messages(["/mtaps/env/info", "/mtaps/feedback"], raw=True):
+            bag.write(message.topic, message.message, message.log_time_ns)
+    done = mtaps("fit-teacher", cut, "--teacher", "soft", "--out", tmp_path / "x.yaml", check=False)
+    assert done.returncode == 2 and str(cut) in done.stderr and "no Transition" in done.stderr
+    assert "Traceback" not in done.stderr

@@ -185,6 +185,9 @@ def fit_session(session, teacher_id):
                        f"(teachers in this bag: {', '.join(known) or 'none'})")
     grid, true_q, gamma = grid_of(session), session.true_q, session.env_info.gamma
     seen = [t for t in session.transitions if spans is None or present_during(spans, t.episode)]
+    if not seen:
+        raise BagError(f"{session.path}: no Transition while teacher {teacher_id!r} was present: "
+                       f"nothing to measure its likelihood of giving feedback against")
     judged_steps = {(f.episode, f.step) for f in given}
     episodes = np.array([t.episode for t in seen])
     likelihood, decay, errors, likelihood_ll = fit_likelihood(
