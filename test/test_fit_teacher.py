@@ -24,6 +24,7 @@ ORACLES = {
                  "teacher": {"model": "perfect", "likelihood": 0.9, "accuracy": 0.9, "decay": 0.98}},
     "adversary": {"map": "env_b", "episodes": 40,
                   "teacher": {"model": "adversarial", "likelihood": 0.5, "accuracy": 0.8}},
+    "random": {"map": "env_a", "episodes": 100, "teacher": {"model": "random", "likelihood": 0.6}},
     "soft": {"map": "env_b", "episodes": 100,
              "teacher": {"model": "perfect", "likelihood": 0.8, "accuracy": 1.0, "threshold": "soft", "margin": 0.2,
                          "temperature": 0.1}},
@@ -68,7 +69,7 @@ def test_a_known_oracle_is_recovered_within_sampling_error(oracle_bags, name):
     errors = report["standard_errors"]
     assert (errors["decay"] is None) == (truth.decay == 1.0)
     if truth.decay == 1.0 and truth.threshold == "hard":   # the textbook binomial case: the parameters themselves
-        for key in ("likelihood", "accuracy"):
+        for key in ("likelihood",) if truth.model == "random" else ("likelihood", "accuracy"):  # A: moot
             assert abs(getattr(params, key) - getattr(truth, key)) <= 3 * errors[key] + 1e-4, key
     # Where parameters trade off (likelihood with decay, margin with temperature), what must come back is
     # the behaviour: the chance of feedback per stretch of episodes...
