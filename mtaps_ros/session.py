@@ -163,7 +163,8 @@ def make_observer(log, context=None):
 
     def on_event(msg):
         row = message_dict(msg, ("teacher_id", "episode", "leave_episode", "description"))
-        log.events.append(dict(row, kind=EVENT_NAMES.get(msg.kind, str(msg.kind))))
+        log.events.append(dict(row, kind=EVENT_NAMES.get(msg.kind, str(msg.kind)),
+                               stamp=stamp_seconds(msg.header.stamp)))
     qos.subscription(node, TeacherEvent, "teacher_events", on_event)
     qos.subscription(node, LearnerStatus, "status",
                      lambda m: log.add_status(status_dict(m), stamp_seconds(m.header.stamp)))

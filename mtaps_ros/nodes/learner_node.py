@@ -31,6 +31,8 @@ SUBSCRIBER_POLL_S = 0.05
 LEARNER_KEYS = tuple(param.name for param in table.LEARNER_NODE)
 # A LEAVE sent just before a teacher exits may be handled after its liveliness lapse: wait this long first.
 LOST_GRACE_S = 0.25
+# A heartbeat is matched about 0.5 s after the ARRIVE here; one that never shows up means a dead teacher.
+LIVELINESS_MATCH_TIMEOUT_S = 3.0
 
 
 class LearnerNode(Node):
@@ -148,21 +150,27 @@ class LearnerNode(Node):
         self.publish_status()
 
     def watch_liveliness(self, teacher_id):
+        """Follow the teacher's heartbeat. A teacher whose heartbeat never shows up (it died before the
+        middleware matched it) is declared lost after LIVELINESS_MATCH_TIMEOUT_S."""
         if teacher_id in self.alive_watch:
             return
         callbacks = SubscriptionEventCallbacks(liveliness=lambda status: self.on_liveliness(teacher_id, status))
         self.alive_watch[teacher_id] = self.create_subscription(
             Empty, qos.alive_topic(teacher_id), lambda msg: None, qos.ALIVE, event_callbacks=callbacks)
+        self.after(LIVELINESS_MATCH_TIMEOUT_S, lambda: self.alive_watch[teacher_id].get_publisher_count() > 0
+                   or self.declare_lost_if_present(teacher_id))
 
     def on_liveliness(self, teacher_id, status):
         if status.alive_count == 0 and status.alive_count_change < 0:
-            timer = None
+            self.after(LOST_GRACE_S, lambda: self.declare_lost_if_present(teacher_id))
 
-            def check():
-                timer.cancel()
-                self.destroy_timer(timer)
-                self.declare_lost_if_present(teacher_id)
-            timer = self.create_timer(LOST_GRACE_S, check)
+    def after(self, seconds, callback):
+        """Run `callback` once, `seconds` from now, in the executor."""
+        def once():
+            timer.cancel()
+            self.destroy_timer(timer)
+            callback()
+        timer = self.create_timer(seconds, once)
 
     def declare_lost_if_present(self, teacher_id):
         if not self.started() or teacher_id in self.left or teacher_id not in self.learner.teachers:
