@@ -9,6 +9,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from headless_bags import mtaps, recorded  # noqa: F401  (recorded: the module fixture)
+from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.bag.score import score_bags
 from mtaps_ros.bag.session import BagError
 from mtaps_ros.bag.writer import BagWriter
@@ -121,3 +122,23 @@ def test_a_truncated_bag_is_scored_up_to_the_cut(recorded, tmp_path):
     assert score["episode_reward"][:episodes - 1] == complete
     done = mtaps("score", mcap, "--out", tmp_path / "out")
     assert "truncated" in done.stderr and json.loads((tmp_path / "out" / "score.json").read_text())["bags"][0]["truncated"]
+
+
+def test_messages_that_do_not_fit_the_grid_are_left_out_and_counted(recorded, tmp_path):
+    record_dir, _, _ = recorded
+    source = BagReader(record_dir / "naive" / "trial_000")
+    bag_path = tmp_path / "odd"
+    with BagWriter(bag_path) as bag:
+        for topic, record in source.topics().items():
+            bag.add_topic(topic, record.type_name)
+        for message in source.messages(raw=True):
+            bag.write(message.topic, message.message, message.log_time_ns)
+        time = message.log_time_ns
+        bag.write_message("/mtaps/transition", {"episode": 0, "state": 999, "reward": 100.0}, time + 1)
+        bag.write_message("/mtaps/feedback", {"teacher_id": "biased_right", "action": 9, "value": 1}, time + 2)
+        bag.write_message("/mtaps/transition", {"episode": 4_000_000_000, "reward": -0.5}, time + 3)
+    odd, whole = (score_bags([path])["bags"][0] for path in (bag_path, record_dir / "naive" / "trial_000"))
+    assert odd["malformed"] == {"/mtaps/transition": 2, "/mtaps/feedback": 1} and whole["malformed"] == {}
+    assert odd["episode_reward"] == whole["episode_reward"] and odd["teachers"] == whole["teachers"]
+    done = mtaps("score", bag_path, "--out", tmp_path / "out")
+    assert "left out 2 /mtaps/transition messages" in done.stderr

@@ -131,6 +131,7 @@ def score_session(session):
         "map": session.env_info.map_name,
         "truncated": session.cut is not None,
         "cut": session.cut,
+        "malformed": session.malformed,
         "episodes": len(rewards),
         "steps": len(session.transitions),
         "total_reward": float(rewards.sum()),
@@ -234,5 +235,7 @@ def run(args):
               f"final Q-difference {score['final_q_difference']}, switch dip {dip}")
         if score["cut"]:
             print(f"  {score['bag']}: {score['cut']}", file=sys.stderr)
+        for topic, count in score["malformed"].items():
+            print(f"  {score['bag']}: left out {count} {topic} messages with fields out of range", file=sys.stderr)
     print(f"wrote {args.out}/score.json, episodes.csv, teachers.csv, score.png")
     return 0

@@ -35,6 +35,7 @@ class Session:
     statuses: list = field(default_factory=list)
     events: list = field(default_factory=list)
     cut: str | None = None
+    malformed: dict = field(default_factory=dict)   # topic -> messages left out (out-of-range fields)
 
     @property
     def name(self):
@@ -46,8 +47,30 @@ class Session:
         return np.asarray(info.true_q, dtype=float).reshape(info.rows * info.cols, info.num_actions)
 
 
+def well_formed_checks(info):
+    """Per topic, whether a message fits the session's grid: states, actions, values and table sizes in
+    range, episodes within the params table's limit. What fails is left out and counted, never a crash."""
+    from mtaps_ros.core.params import group
+
+    states, actions = info.rows * info.cols, info.num_actions
+    max_episode = group("mtaps")["episodes"].max
+    cells = states * actions
+
+    def step(m):
+        return m.episode <= max_episode and m.state < states and m.action < actions
+
+    def tables(m):
+        return (m.episode <= max_episode and (m.num_states, m.num_actions) == (states, actions)
+                and len(m.global_q) == cells and all(len(t.q) == cells for t in m.teachers))
+    return {TOPIC_TRANSITION: lambda m: step(m) and m.next_state < states,
+            TOPIC_FEEDBACK: lambda m: step(m) and m.value in (-1, 0, 1),
+            TOPIC_STATUS: tables,
+            TOPIC_EVENTS: lambda m: m.episode <= max_episode}
+
+
 def session_from_messages(path, messages, cut=None):
-    """Group `(topic, decoded message)` pairs into a Session; refuses a bag without EnvInfo."""
+    """Group `(topic, decoded message)` pairs into a Session; refuses a bag without a usable EnvInfo and
+    leaves out (and counts) messages that do not fit its grid."""
     by_topic = {topic: [] for topic in SCORED_TOPICS}
     for topic, message in messages:
         if topic in by_topic:
@@ -55,9 +78,18 @@ def session_from_messages(path, messages, cut=None):
     if not by_topic[TOPIC_ENV_INFO]:
         where = f" (truncated: {cut})" if cut else ""
         raise BagError(f"{path}: no EnvInfo on {TOPIC_ENV_INFO}{where}; cannot score a bag without the true Q")
-    return Session(path=str(path), env_info=by_topic[TOPIC_ENV_INFO][0], feedback=by_topic[TOPIC_FEEDBACK],
-                   transitions=by_topic[TOPIC_TRANSITION], statuses=by_topic[TOPIC_STATUS],
-                   events=by_topic[TOPIC_EVENTS], cut=cut)
+    info = by_topic[TOPIC_ENV_INFO][0]
+    if len(info.true_q) != info.rows * info.cols * info.num_actions or info.rows * info.cols * info.num_actions == 0:
+        raise BagError(f"{path}: EnvInfo.true_q has {len(info.true_q)} values, not rows x cols x num_actions = "
+                       f"{info.rows} x {info.cols} x {info.num_actions}")
+    kept, malformed = {}, {}
+    for topic, check in well_formed_checks(info).items():
+        kept[topic] = [m for m in by_topic[topic] if check(m)]
+        if len(kept[topic]) < len(by_topic[topic]):
+            malformed[topic] = len(by_topic[topic]) - len(kept[topic])
+    return Session(path=str(path), env_info=info, feedback=kept[TOPIC_FEEDBACK],
+                   transitions=kept[TOPIC_TRANSITION], statuses=kept[TOPIC_STATUS],
+                   events=kept[TOPIC_EVENTS], cut=cut, malformed=malformed)
 
 
 def load_session(path):
