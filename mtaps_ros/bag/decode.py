@@ -5,6 +5,7 @@ Why: the library's generic decoder builds a new class for every message and read
 element at a time, which kept `mtaps score` at half the speed of rosbags. Here each message type is one
 namedtuple class made once, and a numeric array is one struct call. Messages decode to the same values
 as with mcap_ros2.decoder.DecoderFactory (test_score_decode checks every message of a bag)."""
+import functools
 import struct
 from collections import namedtuple
 
@@ -82,8 +83,10 @@ def message_reader(msgdefs, name, compiled):
     return read
 
 
+@functools.lru_cache(maxsize=256)
 def compile_schema(schema_name, schema_text):
-    """decode(CDR bytes) -> namedtuple for a `ros2msg` schema (the type and its dependencies)."""
+    """decode(CDR bytes) -> namedtuple for a `ros2msg` schema (the type and its dependencies); compiled once
+    per process for each schema text, however many bags carry it."""
     msgdefs = {}
 
     def add(full_name, short_name, msgdef):

@@ -51,7 +51,9 @@ def resolve_mcap(path):
     metadata_path = path / "metadata.yaml"
     if metadata_path.is_file():
         try:
-            names = yaml.safe_load(metadata_path.read_text())["rosbag2_bagfile_information"]["relative_file_paths"]
+            # libyaml's loader when PyYAML has it: the pure-Python one took a fifth of scoring many small bags
+            metadata = yaml.load(metadata_path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+            names = metadata["rosbag2_bagfile_information"]["relative_file_paths"]
         except (yaml.YAMLError, KeyError, TypeError) as error:
             raise BagReadError(f"{metadata_path}: not rosbag2 metadata ({error!r})") from None
         if len(names) != 1:
