@@ -3,6 +3,7 @@ single bags and directories of bags become lines of a sessions panel."""
 import json
 
 import pytest
+import yaml
 
 from headless_bags import SMOKE, mtaps
 from mtaps_ros.bag.score import score_bags
@@ -58,3 +59,20 @@ def test_no_bags_is_a_clear_error(tmp_path):
     (tmp_path / "empty").mkdir()
     done = mtaps("compare", tmp_path / "empty", "--out", tmp_path / "out", check=False)
     assert done.returncode == 2 and "no bags found" in done.stderr and str(tmp_path / "empty") in done.stderr
+
+
+def test_a_condition_without_a_switch_is_measured_where_the_runner_measured(tmp_path):
+    """Only `single` (one teacher throughout) of a config whose switch is not at half time: the bags have
+    no switch of their own, and the dip is still taken at the run's switch (from experiment.json)."""
+    config = yaml.safe_load(SMOKE.read_text())
+    config["biased_right"]["ros__parameters"]["leave_episode"] = 3
+    config["biased_left"]["ros__parameters"]["join_episode"] = 3
+    (tmp_path / "early.yaml").write_text(yaml.safe_dump(config))
+    mtaps("experiment", tmp_path / "early.yaml", "--conditions", "single", "--out", tmp_path / "out",
+          "--record", tmp_path / "early", "--quiet")
+    mtaps("compare", tmp_path / "early", "--out", tmp_path / "compare")
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    panel = json.loads((tmp_path / "compare" / "compare.json").read_text())["panels"]["early"]
+    assert panel["switch_episode"] == summary["config"]["switch_episode"] == 3
+    for key, value in summary["conditions"]["single"].items():
+        assert panel["conditions"]["single"][key] == pytest.approx(value, rel=1e-12, abs=1e-15), key

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 SESSIONS_PANEL = "sessions"
+EXPERIMENT_FILE = "experiment.json"   # written by `mtaps experiment --record DIR` next to the condition folders
 
 
 def configure(parser):
@@ -24,11 +25,12 @@ def configure(parser):
 def group_inputs(inputs):
     """{panel: {line: [bag paths]}}: a bag is its own line in the sessions panel, a directory of bags one
     line there, and a directory of condition directories a panel of its own; named by their paths below
-    the folder they share, so that two trial_000 or two dm_taps stay apart."""
+    the folder they share, so that two trial_000 or two dm_taps stay apart. Also {panel: experiment.json}
+    for the panels recorded by `mtaps experiment --record`."""
     from mtaps_ros.bag.score import bag_labels
     from mtaps_ros.bag.session import find_bags, is_bag
 
-    panels = {}
+    panels, experiments = {}, {}
     for path, label in zip(inputs, bag_labels(inputs)):
         if is_bag(path) or path.is_file():
             panels.setdefault(SESSIONS_PANEL, {})[label] = [path]
@@ -38,12 +40,25 @@ def group_inputs(inputs):
         lines = panels.setdefault(label if nested else SESSIONS_PANEL, {})
         for bag in bags:
             lines.setdefault(bag.parent.name if nested else label, []).append(bag)
-    return panels
+        if nested and (path / EXPERIMENT_FILE).is_file():
+            experiments[label] = path / EXPERIMENT_FILE
+    return panels, experiments
+
+
+def recorded_switch(path):
+    """(switch episode, window) the runner used, from the experiment.json that `--record` writes."""
+    from mtaps_ros.bag.session import BagError
+
+    try:
+        config = json.loads(path.read_text())["config"]
+        return int(config["switch_episode"]), int(config["switch_window"])
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise BagError(f"{path}: not the experiment.json of `mtaps experiment --record` ({error!r})") from None
 
 
 def switch_of(scores, episodes):
-    """The panel's switch episode, chosen as the runner chooses it: the earliest teacher arrival after
-    episode 0 in any of its bags, else half the run."""
+    """The switch episode of bags without an experiment.json, chosen as the runner chooses it: the earliest
+    teacher arrival after episode 0 in any of them, else half the run."""
     switches = [dip["episode"] for score in scores for dip in score["switches"]]
     return min(switches) if switches else episodes // 2
 
@@ -52,9 +67,9 @@ def as_matrix(rows, episodes):
     return np.array([[np.nan if v is None else v for v in row[:episodes]] for row in rows], dtype=float)
 
 
-def compare_panel(lines):
+def compare_panel(lines, recorded=None):
     """One panel: per line the runner's summary statistics and the per-episode curves, over the episodes
-    every bag of the panel has."""
+    every bag of the panel has; `recorded` is the (switch, window) of the run, when it is known."""
     from mtaps_ros.bag.score import score_session
     from mtaps_ros.bag.session import load_session
     from mtaps_ros.core.experiment import ConditionResult, dip_window, summarize
@@ -62,7 +77,7 @@ def compare_panel(lines):
     scores = {name: [score_session(load_session(bag)) for bag in bags] for name, bags in lines.items()}
     every = [score for line in scores.values() for score in line]
     episodes = min(score["episodes"] for score in every)
-    switch, window = switch_of(every, episodes), dip_window(episodes)
+    switch, window = recorded or (switch_of(every, episodes), dip_window(episodes))
     results = {name: ConditionResult(name, tuple(range(len(line))),
                                      as_matrix([s["episode_reward"] for s in line], episodes),
                                      as_matrix([s["q_difference"] for s in line], episodes),
@@ -123,12 +138,13 @@ def compare(inputs):
     """{"panels": {panel: compare_panel(...)}} and the ConditionResults behind it, per panel."""
     from mtaps_ros.bag.session import BagError
 
-    grouped = group_inputs(inputs)
+    grouped, experiments = group_inputs(inputs)
     if not any(grouped.values()):
         raise BagError(f"no bags found in {', '.join(map(str, inputs))}")
     document, curves = {"panels": {}}, {}
     for panel, lines in grouped.items():
-        document["panels"][panel], curves[panel] = compare_panel(lines)
+        recorded = recorded_switch(experiments[panel]) if panel in experiments else None
+        document["panels"][panel], curves[panel] = compare_panel(lines, recorded)
     return document, curves
 
 

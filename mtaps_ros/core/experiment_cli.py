@@ -80,7 +80,10 @@ def run(args):
     else:
         results = [_run_one(job) for job in jobs]
     args.out.mkdir(parents=True, exist_ok=True)
-    write_summary(args.out / "summary.json", summary_document(config, results, episodes, seed))
+    document = summary_document(config, results, episodes, seed)
+    write_summary(args.out / "summary.json", document)
+    if args.record is not None:   # where the runner measured the switch dip, for `mtaps compare` of the bags
+        write_summary(args.record / "experiment.json", {"config": document["config"]})
     write_curves(args.out / "curves.csv", results)
     write_figure(args.out / "figure.png", results, panel_title(config, names, trials))
     print(f"wrote {args.out}/summary.json, curves.csv, figure.png")
