@@ -75,5 +75,7 @@ def test_play_keeps_recorded_qos_and_scales_time():
     profile = play_topics(recorded)["/mtaps/env/info"].profile
     assert (profile["reliability"], profile["durability"], profile["history"], profile["depth"]) == \
         ("reliable", "transient_local", "keep_last", 100)
-    times = [offset for offset, *_ in schedule([BagMessage("/a", t, b"") for t in (5 * 10**9, 6 * 10**9, 8 * 10**9)], 4)]
-    assert times == [0.0, 0.25, 0.75]
+    in_file_order = [BagMessage("/a", 5 * 10**9, b"1"), BagMessage("/a", 8 * 10**9, b"3"),
+                     BagMessage("/b", 6 * 10**9, b"2"), BagMessage("/b", 8 * 10**9, b"4")]
+    assert schedule(in_file_order, 4) == [(0.0, "/a", b"1"), (0.25, "/b", b"2"), (0.75, "/a", b"3"),
+                                          (0.75, "/b", b"4")]

@@ -40,13 +40,12 @@ def play_topics(topics, wanted=None, where="bag"):
 
 
 def schedule(messages, rate):
-    """(seconds after the first message, topic, CDR bytes) for each BagMessage: log-time gaps divided by
-    `rate` (> 0). Messages are taken in bag order; a time going backwards is played at once."""
-    first = None
-    for message in messages:
-        if first is None:
-            first = message.log_time_ns
-        yield max(0.0, (message.log_time_ns - first) / 1e9 / rate), message.topic, message.message
+    """(seconds after the first message, topic, CDR bytes) for each BagMessage, in log-time order (a
+    recorder writes a burst topic by topic, so file order is not receive order), gaps divided by `rate` (> 0).
+    Equal times keep their bag order."""
+    ordered = sorted(messages, key=lambda message: message.log_time_ns)
+    first = ordered[0].log_time_ns if ordered else 0
+    return [((message.log_time_ns - first) / 1e9 / rate, message.topic, message.message) for message in ordered]
 
 
 def configure(parser):

@@ -110,13 +110,14 @@ def build_node(options, source):
                                    f"{self.profiles[topic]['durability']})")
 
         def receive(self, topic, cdr, info):
-            """Write a message with its middleware receive time, then every message already queued behind it:
-            an executor wake-up costs many times a take (bench/bag_io.py), so a burst is drained in one."""
-            self.writer.write(topic, cdr, info["received_timestamp"])
+            """Write a message with its middleware receive and send times (log and publish time, as rosbag2),
+            then every message already queued behind it: an executor wake-up costs many times a take
+            (bench/bag_io.py), so a burst is drained in one."""
+            self.writer.write(topic, cdr, info["received_timestamp"], info["source_timestamp"])
             subscription = self.subscriptions_by_topic[topic]
             with subscription.handle:
                 while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
-                    self.writer.write(topic, taken[0], taken[1]["received_timestamp"])
+                    self.writer.write(topic, taken[0], taken[1]["received_timestamp"], taken[1]["source_timestamp"])
 
         def close(self):
             self.writer.close()
