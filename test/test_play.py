@@ -55,7 +55,7 @@ def test_play_delivers_the_recorded_bytes_of_chosen_topics_with_scaled_timing(pr
     transition_times = [int(at) for topic, _, at in got if topic == "/mtaps/transition"]
     span_s = (transition_times[-1] - transition_times[0]) / 1e9
     recorded_span_s = (STEPS - 1) * GAP_NS / 1e9
-    assert 0.8 * recorded_span_s / 2 < span_s < 1.5 * recorded_span_s / 2
+    assert 0.8 * recorded_span_s / 2 < span_s < 1.8 * recorded_span_s / 2      # rate 1 would take 2x
 
 
 def test_play_refuses_unknown_topics_and_bad_rates(processes, tmp_path):

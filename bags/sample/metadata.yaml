@@ -1,0 +1,110 @@
+rosbag2_bagfile_information:
+  version: 9
+  storage_identifier: mcap
+  relative_file_paths:
+  - sample_0.mcap
+  starting_time:
+    nanoseconds_since_epoch: 1797081431636936602
+  duration:
+    nanoseconds: 3254111056
+  message_count: 313
+  topics_with_message_count:
+  - topic_metadata:
+      name: /mtaps/action
+      type: mtaps_interfaces/msg/Action
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_a45e3d01b3afef1d4d3d9bda5edf43cbba54076f4aa55100d4823a5112f5a4d6
+    message_count: 95
+  - topic_metadata:
+      name: /mtaps/transition
+      type: mtaps_interfaces/msg/Transition
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_bfe15c7b3092dfa58d4880955cb0917717846bbdcf5e9fbd2eabf08c71ea6243
+    message_count: 94
+  - topic_metadata:
+      name: /mtaps/feedback
+      type: mtaps_interfaces/msg/Feedback
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_62ed96bd53a4d6e253fa677910dbbbb0af360affd85e009e2224a3a971f9b70f
+    message_count: 95
+  - topic_metadata:
+      name: /mtaps/teacher_events
+      type: mtaps_interfaces/msg/TeacherEvent
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
+        \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
+        \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_58edae16808feabb6dd6a828c2d302498e709ee71fcf44be2175a44c1796cbbb
+    message_count: 4
+  - topic_metadata:
+      name: /mtaps/learner/status
+      type: mtaps_interfaces/msg/LearnerStatus
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 10\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_64492b29bc3b34a1996be40ca7524430c65466c24fb190b363fa9c7f51cbc6db
+    message_count: 24
+  - topic_metadata:
+      name: /mtaps/env/info
+      type: mtaps_interfaces/msg/EnvInfo
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 1\n  reliability: reliable\n\
+        \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
+        \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_4cc63e66adce689c2eb6a865ed81abed6a6c41c0563a654c79bc6c0efa622138
+    message_count: 1
+  - topic_metadata:
+      name: /mtaps/teachers/biased_left/alive
+      type: std_msgs/msg/Empty
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 1\n    nsec: 0\n  avoid_ros_namespace_conventions:\
+        \ false"
+      type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
+    message_count: 0
+  - topic_metadata:
+      name: /mtaps/teachers/biased_right/alive
+      type: std_msgs/msg/Empty
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 1\n    nsec: 0\n  avoid_ros_namespace_conventions:\
+        \ false"
+      type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
+    message_count: 0
+  compression_format: ''
+  compression_mode: ''
+  files:
+  - path: sample_0.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1797081431636936602
+    duration:
+      nanoseconds: 3254111056
+    message_count: 313
+  custom_data: null
+  ros_distro: jazzy
