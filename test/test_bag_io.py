@@ -5,6 +5,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 import yaml
@@ -15,6 +16,7 @@ from rosbags.rosbag2.storage_mcap import MCAPFile
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mtaps_ros.bag import qos, schema
+from mtaps_ros.bag.headless import TOPICS as DESIGN_TOPICS
 from mtaps_ros.bag.reader import BagReader, BagReadError
 from mtaps_ros.bag.writer import BagExistsError, BagWriter
 
@@ -260,3 +262,19 @@ def test_bad_qos_text_is_refused_naming_where():
         qos.load_profiles("- {history: sometimes}", "here")
     assert qos.load_profiles(qos.dump_profiles([ENV, STEP]), "x") == [ENV, STEP]
 
+
+
+def test_the_committed_sample_session_opens_in_rosbags_both_ways(tmp_path):
+    sample = Path(__file__).resolve().parent.parent / "bags" / "sample"
+    ours = {topic: record.message_count for topic, record in BagReader(sample).topics().items()}
+    assert all(ours[topic] > 0 for topic in DESIGN_TOPICS)
+    with AnyReader([sample], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
+        assert all(reader.typestore.hash_rihs01(c.msgtype) == c.digest for c in reader.connections)
+    assert len(decoded) == sum(ours.values())
+    bare = tmp_path / "sample.mcap"
+    shutil.copy(sample / "sample_0.mcap", bare)
+    mcap_file = MCAPFile(bare)
+    mcap_file.open()
+    assert sum(1 for _ in mcap_file.messages(rosbags_connections(mcap_file))) == sum(ours.values())
+    mcap_file.close()
