@@ -53,9 +53,9 @@ def record_live(work, messages, rate, domain):
         try:
             time.sleep(2.0)                     # let it start and join the graph
             cpu_before = cpu_seconds(recorder.pid)
-            publisher = subprocess.run([sys.executable, PUBLISHER, "session", "--count", str(messages), "--rate", str(rate),
-                                        "--linger", "2"], env=env, stdout=publisher_log, stderr=subprocess.STDOUT,
-                                       timeout=600)
+            publisher = subprocess.run([sys.executable, PUBLISHER, "session", "--count", str(messages),
+                                        "--rate", str(rate), "--linger", "2"],
+                                       env=env, stdout=publisher_log, stderr=subprocess.STDOUT, timeout=600)
             cpu_after = cpu_seconds(recorder.pid)
         finally:
             os.kill(recorder.pid, signal.SIGTERM)
@@ -130,7 +130,8 @@ def bench_recording(work, messages, rates, domain):
     print(f"  BagWriter.write (the recorder's writes): {n / bag_wall:7.0f} msg/s   ratio {raw_wall / bag_wall:.2f}x")
     print(f"  recorder, zero drops, wall clock:        {live_rate:7.0f} msg/s   ratio {live_rate / raw_rate:.2f}x "
           f"(target >= 0.8x)")
-    print(f"  recorder, per its CPU second:            {live_per_cpu:7.0f} msg/s   ratio {live_per_cpu / raw_per_cpu:.2f}x")
+    print(f"  recorder, per its CPU second:            {live_per_cpu:7.0f} msg/s   "
+          f"ratio {live_per_cpu / raw_per_cpu:.2f}x")
 
 
 def bench_scoring(work, trials):

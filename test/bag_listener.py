@@ -11,7 +11,8 @@ from mtaps_ros.nodes import bag_ros, qos
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("topics", nargs="+", help="keys of mtaps_ros.nodes.qos.TOPICS with their types, KEY=pkg/msg/Type")
+    parser.add_argument("topics", nargs="+",
+                        help="KEY=pkg/msg/Type: a key of mtaps_ros.nodes.qos.TOPICS and its message type")
     args = parser.parse_args()
     rclpy.init()
     node = rclpy.create_node("bag_listener")

@@ -11,7 +11,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
+from rosbags.interfaces import Connection, ConnectionExtRosbag2
 from rosbags.rosbag2.storage_mcap import MCAPFile
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -148,7 +148,8 @@ def test_metadata_yaml_agrees_exactly_with_the_channels(sample_bag):
         assert summary.statistics.channel_message_counts[channel.id] == entry["message_count"]
     assert info["message_count"] == summary.statistics.message_count == len(sample_messages())
     assert info["starting_time"]["nanoseconds_since_epoch"] == summary.statistics.message_start_time
-    assert info["duration"]["nanoseconds"] == summary.statistics.message_end_time - summary.statistics.message_start_time
+    statistics = summary.statistics
+    assert info["duration"]["nanoseconds"] == statistics.message_end_time - statistics.message_start_time
 
 
 def test_rosbag2_metadata_record_is_written_at_open_and_close(sample_bag):
@@ -175,7 +176,8 @@ def test_our_reader_round_trips_every_message_and_counts(sample_bag):
     reader = BagReader(sample_bag)
     assert reader.is_complete()
     got = list(reader.messages())
-    assert [(m.topic, m.log_time_ns) for m in got] == [(t, T0 + i * 1000) for i, (t, *_) in enumerate(sample_messages())]
+    assert [(m.topic, m.log_time_ns) for m in got] == \
+        [(topic, T0 + i * 1000) for i, (topic, *_) in enumerate(sample_messages())]
     assert [as_dict(m.message, want) for m, (*_, want) in zip(got, sample_messages())] == \
         [want for *_, want in sample_messages()]
     assert {t: r.message_count for t, r in reader.topics().items()} == expected_counts()

@@ -43,7 +43,7 @@ def test_play_delivers_the_recorded_bytes_of_chosen_topics_with_scaled_timing(pr
                                "transition=mtaps_interfaces/msg/Transition", "action=mtaps_interfaces/msg/Action",
                                name="listener")
     wait_for(lambda: "READY" in listener.log_path.read_text(), 30, message="listener")
-    player = processes.start(MTAPS, "play", bag, "--rate", "2", "--delay", "3",
+    player = processes.start(MTAPS, "play", bag, "--rate", "2", "--wait", "20",
                              "--topics", "/mtaps/env/info", "/mtaps/transition", name="play")
     assert player.wait(60) == 0, player.log_path.read_text()
     assert "played 21 messages" in player.log_path.read_text()

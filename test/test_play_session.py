@@ -68,7 +68,7 @@ def test_a_fresh_learner_fed_a_recorded_session_reproduces_its_tables(processes,
                              "-p", f"wait_for_teachers:=[{', '.join(TEACHERS)}]", "-p", "wait_for_subscribers:=1")
     played = ["/mtaps/env/info", "/mtaps/teacher_events", "/mtaps/transition", "/mtaps/feedback",
               *(f"/mtaps/teachers/{t}/alive" for t in TEACHERS)]       # alive: the teachers' liveliness
-    player = processes.start(MTAPS, "play", recorded, "--topics", *played, "--delay", "2", name="play")
+    player = processes.start(MTAPS, "play", recorded, "--topics", *played, "--wait", "20", name="play")
     assert player.wait(120) == 0, player.log_path.read_text()
     want = [tables(m.message) for m in BagReader(recorded).messages([STATUS])]
 

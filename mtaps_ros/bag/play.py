@@ -5,7 +5,8 @@
 The recorded CDR bytes are published as they are (no decode, no re-encode), each topic with the QoS its
 publishers offered when it was recorded (transient_local included: a node started during the replay still
 gets the EnvInfo). Watch a recorded session in the human teacher's view, or feed it to a fresh node.
-Start the listening nodes first: messages sent before they are discovered are not delivered to them."""
+Start the listening nodes first: playing begins once every topic with messages has a subscriber (or
+after --wait seconds), since messages sent before discovery would not reach them."""
 import sys
 from dataclasses import dataclass
 
@@ -52,8 +53,9 @@ def configure(parser):
     parser.add_argument("bag", help="a bag directory (bags/NAME) or a bare .mcap")
     parser.add_argument("--rate", type=float, default=1.0, help="speed factor: 2 plays twice as fast (default 1)")
     parser.add_argument("--topics", nargs="+", metavar="TOPIC", help="play only these topics (default: all)")
-    parser.add_argument("--delay", type=float, default=1.0,
-                        help="seconds to wait after creating the publishers, for discovery (default 1)")
+    parser.add_argument("--wait", type=float, default=5.0,
+                        help="wait up to this many seconds for a subscriber on every topic with messages before "
+                             "playing, for discovery (default 5; 0: start at once)")
 
 
 def run(args):
@@ -66,7 +68,7 @@ def run(args):
         print(f"mtaps play: {error}", file=sys.stderr)
         return 2
     from mtaps_ros.nodes.player import play   # rclpy only now: the rest of `mtaps` never needs it
-    sent = play(topics, schedule(reader.messages(list(topics), raw=True), args.rate), args.delay)
+    sent = play(topics, schedule(reader.messages(list(topics), raw=True), args.rate), args.wait)
     print(f"played {sum(sent.values())} messages from {args.bag}: "
           + ", ".join(f"{topic} {count}" for topic, count in sorted(sent.items())))
     if reader.cut:
