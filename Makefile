@@ -27,9 +27,11 @@ $(STAMPS)/package: $(STAMPS)/interfaces $(PKG_SOURCES)
 	ln -sf ../lib/mtaps_ros/mtaps $(VENV)/bin/mtaps
 	touch $@
 
+# A new bag name every run: a recorder never overwrites a bag.
 demo: setup
-	$(VENV)/bin/mtaps session config/sessions/demo.yaml --record bags/demo
-	$(VENV)/bin/mtaps score bags/demo --out out/demo
+	name=demo-$$(date +%Y%m%d-%H%M%S) && \
+	$(VENV)/bin/mtaps session config/sessions/demo.yaml --record bags/$$name && \
+	$(VENV)/bin/mtaps score bags/$$name --out out/$$name
 
 test: setup
 	$(PY) -m pytest test -q
