@@ -37,7 +37,7 @@ class Recovery:
 
     def report(self):
         if self.was_whole:
-            return f"{self.bag}: whole (summary and metadata.yaml present); nothing to repair"
+            return f"{self.bag}: already whole (closed by its writer); nothing to repair"
         lines = [f"{self.bag}: repaired; kept {sum(self.kept.values())} messages"
                  + (f" from {self.first_ns} to {self.last_ns} ns ({(self.last_ns - self.first_ns) / 1e9:.3f} s)"
                     if self.kept else "")]
