@@ -11,6 +11,7 @@
 
 Usage: .venv/bin/python bench/bag_io.py [--messages N] [--rates R ...] [--trials T] [--domain ID]"""
 import argparse
+import fcntl
 import os
 import signal
 import subprocess
@@ -31,6 +32,14 @@ def cpu_seconds(pid):
     """User + system CPU time of a live process, from /proc."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
+
+
+def hold_domain(domain):
+    """Take the ROS_DOMAIN_ID lock the test fixtures take (test/conftest.py), so that no test's nodes share
+    the domain with this run (their messages would be recorded, and counted, too). Waits while it is busy."""
+    lock = open(f"/tmp/mtaps-test-domain-{domain}.lock", "w")
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    return lock
 
 
 def ros_env(domain, log_dir):
@@ -175,7 +184,7 @@ def main():
     parser.add_argument("--trials", type=int, default=4, help="trials of the headless run to score (default 4)")
     parser.add_argument("--domain", type=int, default=87, help="ROS_DOMAIN_ID of the live run (default 87)")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp:
+    with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp, hold_domain(args.domain):
         bench_recording(Path(tmp), args.messages, args.rates, args.domain)
         bench_scoring(Path(tmp), args.trials)
 
