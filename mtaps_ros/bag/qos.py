@@ -11,7 +11,8 @@ DURABILITY = ("system_default", "transient_local", "volatile", "unknown", "best_
 LIVELINESS = ("system_default", "automatic", "manual_by_topic", "unknown", "best_available")
 _POLICIES = {"history": HISTORY, "reliability": RELIABILITY, "durability": DURABILITY,
              "liveliness": LIVELINESS}
-_DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
+# duration keys of a profile dict -> the argument of profile() that sets them
+DURATION_ARGUMENTS = {"deadline": "deadline_ns", "lifespan": "lifespan_ns", "liveliness_lease_duration": "lease_ns"}
 
 
 class QosError(ValueError):
@@ -60,8 +61,8 @@ def load_profiles(text, where):
     for item in items:
         try:
             profiles.append(profile(item["reliability"], item["durability"], item["depth"], item["history"],
-                                    item["liveliness"], *(duration_ns(item[key]) for key in
-                                                          ("liveliness_lease_duration", "deadline", "lifespan"))))
+                                    item["liveliness"], **{argument: duration_ns(item[key])
+                                                           for key, argument in DURATION_ARGUMENTS.items()}))
         except (KeyError, TypeError, ValueError) as error:
             raise QosError(f"{where}: bad QoS profile {item!r}: {error}") from None
     return profiles

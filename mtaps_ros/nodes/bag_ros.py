@@ -10,18 +10,17 @@ from mtaps_ros.bag import qos
 
 _POLICIES = {"history": HistoryPolicy, "reliability": ReliabilityPolicy, "durability": DurabilityPolicy,
              "liveliness": LivelinessPolicy}
-_DURATIONS = {"deadline": "deadline_ns", "lifespan": "lifespan_ns", "liveliness_lease_duration": "lease_ns"}
 
 
 def to_dict(profile):
     """A QoSProfile (as get_publishers_info_by_topic reports it) -> bag QoS dict."""
     return qos.profile(**{key: getattr(profile, key).name.lower() for key in _POLICIES}, depth=profile.depth,
-                       **{name: getattr(profile, key).nanoseconds for key, name in _DURATIONS.items()})
+                       **{name: getattr(profile, key).nanoseconds for key, name in qos.DURATION_ARGUMENTS.items()})
 
 
 def from_dict(profile):
     """A bag QoS dict -> QoSProfile, infinite durations left at rmw's default."""
-    durations = {key: Duration(nanoseconds=qos.duration_ns(profile[key])) for key in _DURATIONS
+    durations = {key: Duration(nanoseconds=qos.duration_ns(profile[key])) for key in qos.DURATION_ARGUMENTS
                  if qos.duration_ns(profile[key]) != qos.INFINITE_NS}
     return QoSProfile(**{key: policy[profile[key].upper()] for key, policy in _POLICIES.items()},
                       depth=profile["depth"], **durations)
