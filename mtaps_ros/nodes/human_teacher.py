@@ -92,18 +92,17 @@ def run_teacher(teacher_id=None, argv=None):
     argv = list(sys.argv if argv is None else argv)
     runtime.parse_command_line("human_teacher", __doc__, PARAMS, argv)
     if not sys.stdin.isatty():
-        print("human_teacher: stdin is not a terminal: run it in an interactive terminal (ssh -t works), "
-              "not with stdin piped or redirected", file=sys.stderr)
+        print(f"human_teacher: {terminal.NOT_A_TERMINAL}", file=sys.stderr)
         return runtime.EXIT_BAD_INPUT
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    runtime.catch_interrupts()
+    stop = runtime.StopRequest()       # Ctrl-C still sends SIGINT in cbreak mode; SIGTERM likewise
     node = None
     try:
         with terminal.cbreak(sys.stdin) as fd:
             node = HumanTeacher(" ".join(runtime.params_files(argv)) or "parameters", teacher_id)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
-            while not node.finished:
+            while not node.finished and not stop.requested:
                 executor.spin_once(timeout_sec=0.0)
                 key = terminal.read_key(fd, KEY_POLL_S)
                 if key is not None:
@@ -114,8 +113,6 @@ def run_teacher(teacher_id=None, argv=None):
     except runtime.BadInput as error:
         print(f"human_teacher: {error}", file=sys.stderr)
         return runtime.EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        pass
     finally:
         if node is not None:
             node.close()

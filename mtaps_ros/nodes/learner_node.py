@@ -63,7 +63,7 @@ class LearnerNode(Node):
         self.events = qos.publisher(self, TeacherEvent, "teacher_events")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
-        qos.subscription(self, Transition, "transition", self.on_transition)
+        self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
         qos.subscription(self, Feedback, "feedback", self.on_feedback)
         self.subscriber_poll = self.create_timer(SUBSCRIBER_POLL_S, self.start_if_ready)
 
@@ -87,13 +87,13 @@ class LearnerNode(Node):
         self.start_if_ready()
 
     def start_if_ready(self):
-        """Start episode 0 once the map is known, every awaited teacher has arrived and the awaited status
-        subscribers are matched. Early events are
+        """Start episode 0 once the map is known, every awaited teacher has arrived, the env is connected and
+        the awaited status subscribers are matched. Early events are
         applied awaited teachers first, in wait_for_teachers order, as the headless runner schedules them."""
         if self.early_events is None:
             return
         arrived = {msg.teacher_id for msg in self.early_events if msg.kind == TeacherEvent.ARRIVE}
-        if (self.learner is None or not arrived.issuperset(self.waiting_for)
+        if (self.learner is None or not arrived.issuperset(self.waiting_for) or not self.env_connected()
                 or self.status.get_subscription_count() < self.p["wait_for_subscribers"]):
             return
         self.subscriber_poll.cancel()
@@ -108,6 +108,11 @@ class LearnerNode(Node):
         self.state = self.info.start_state
         self.step = 0
         self.act()
+
+    def env_connected(self):
+        """The env hears our actions and we hear its transitions: a step sent before both are matched is lost
+        and the lockstep would wait for it forever."""
+        return self.actions.get_subscription_count() > 0 and self.transition_subscription.get_publisher_count() > 0
 
     # --- teachers -----------------------------------------------------------------------------------------
     def on_teacher_event(self, msg):

@@ -76,18 +76,19 @@ def declare(node, params, source):
     return values
 
 
-class _Stop(Exception):
-    """SIGTERM, unwinding the spin loop like Ctrl-C does."""
+class StopRequest:
+    """SIGINT (Ctrl-C, or a stop by pid) and SIGTERM only set a flag that the spin loop checks. An exception
+    raised from a handler can land inside rclpy's C++ while it takes a message and surface there as an
+    unrelated RuntimeError; a flag always ends the loop cleanly. Installing the handler also undoes a SIGINT
+    that a non-interactive parent shell left ignored."""
 
+    def __init__(self):
+        self.requested = False
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, self.request)
 
-def _raise_stop(signum, frame):
-    raise _Stop()
-
-
-def catch_interrupts():
-    """Ctrl-C / SIGINT raises KeyboardInterrupt even when the parent started us with SIGINT ignored (a
-    background job of a non-interactive shell), so that stopping a node by pid with SIGINT works."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    def request(self, signum, frame):
+        self.requested = True
 
 
 def run(prog, doc, params, build_node, argv=None, configure=None):
@@ -101,25 +102,20 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
     source = ", ".join(params_files(argv)) or "parameters"
     # Our own handlers: rclpy's would shut the context down before close() could publish LEAVE.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    catch_interrupts()
-    previous_sigterm = signal.signal(signal.SIGTERM, _raise_stop)
+    stop = StopRequest()
     node = None
     try:
         node = build_node(options, source)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not node.finished:
+        while rclpy.ok() and not node.finished and not stop.requested:
             executor.spin_once(timeout_sec=0.1)
         return 0
     except BadInput as error:
         print(f"{prog}: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (KeyboardInterrupt, _Stop):
-        return 0
     finally:
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:
             node.close()
             node.destroy_node()
-        signal.signal(signal.SIGTERM, previous_sigterm)
         rclpy.try_shutdown()

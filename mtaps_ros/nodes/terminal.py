@@ -5,7 +5,6 @@ import contextlib
 import os
 import re
 import select
-import signal
 import sys
 import termios
 import tty
@@ -23,37 +22,28 @@ def sanitise(text, keep_newlines=False):
     return cleaned if keep_newlines else cleaned.replace("\n", "?")
 
 
+NOT_A_TERMINAL = ("stdin is not a terminal: run the human teacher in an interactive terminal (ssh -t works), "
+                  "not with stdin piped or redirected")
+
+
 class NotATerminal(RuntimeError):
     pass
 
 
-class _Terminated(Exception):
-    """Raised from the SIGTERM handler so that the `finally` blocks restore the terminal."""
-
-
 @contextlib.contextmanager
 def cbreak(stream=None):
-    """Single keys without Enter and no echo, restored on every exit path: normal return, exception,
-    Ctrl-C (KeyboardInterrupt) and SIGTERM (turned into an exception that unwinds through here)."""
+    """Single keys without Enter and no echo, restored on every way out of the `with` block: a normal end
+    (q, or Ctrl-C and SIGTERM, which the caller turns into a normal end) and any exception."""
     stream = stream or sys.stdin
     if not stream.isatty():
-        raise NotATerminal("stdin is not a terminal: run the human teacher in an interactive terminal "
-                           "(ssh -t works), not with stdin redirected or piped")
+        raise NotATerminal(NOT_A_TERMINAL)
     fd = stream.fileno()
     saved = termios.tcgetattr(fd)
-
-    def on_sigterm(signum, frame):
-        raise _Terminated()
-
-    previous_handler = signal.signal(signal.SIGTERM, on_sigterm)
     try:
         tty.setcbreak(fd)
         yield fd
-    except _Terminated:
-        pass
     finally:
         termios.tcsetattr(fd, termios.TCSADRAIN, saved)
-        signal.signal(signal.SIGTERM, previous_handler)
 
 
 def read_key(fd, timeout):
