@@ -64,6 +64,10 @@ def teach(tmux, tmp_path, teacher_id, log, keys, leave_keys):
     teacher ran and the terminal settings before and after it."""
     before, after = tmp_path / f"{teacher_id}.before", tmp_path / f"{teacher_id}.after"
     wait_for(lambda: "@" in tmux.screen() and "episode" in tmux.screen(), 30, message="the grid with the agent")
+    # The ARRIVE is transient_local: once the test's observer has it, it has discovered this teacher and
+    # will get its feedback (a message sent before that would be lost to the observer, not to the learner).
+    wait_for(lambda: any(e["teacher_id"] == teacher_id and e["kind"] == "ARRIVE" for e in log.events), 10,
+             message=f"{teacher_id}'s ARRIVE")
     for key in keys:
         tmux.type_literally(key)
         sent = sum(1 for f in log.feedback if f["teacher_id"] == teacher_id)

@@ -1,11 +1,11 @@
 """The rclpy shell around mtaps_ros.core.
 
-Importing this package sets up Fast DDS for every mtaps process before rclpy creates its participant
-(explicit settings in the environment win). Measured here, with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST:
-- the default shared-memory transport lost every message of some publisher-subscriber pairs (a subscriber
-  started before the env got no /mtaps/transition at all, while the learner got them); UDPv4 lost none;
-- over UDPv4 a participant needed 2.7 s to discover one started after it, because discovery then waits for
-  the next participant announcement (every 3 s by default); announcing every 0.25 s brings it to 0.4 s."""
+Importing this package makes every mtaps process announce its DDS participant every 0.25 s instead of
+every 3 s (an explicit FASTRTPS_DEFAULT_PROFILES_FILE wins). A participant discovers one started after it
+only at its next announcement: measured here under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, 0.04 to 2.7 s
+with the default period, at most 0.4 s with this one. Start-up gating (the learner's wait_for_subscribers,
+the session's discovery check) still decides when the first step may go out; this makes the wait short.
+The variable must be set before rclpy creates the participant, hence at import."""
 import os
 import tempfile
 from pathlib import Path
@@ -33,6 +33,5 @@ def announcement_profile_file():
     return str(path)
 
 
-os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 if "FASTRTPS_DEFAULT_PROFILES_FILE" not in os.environ:
     os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = announcement_profile_file()
