@@ -223,7 +223,7 @@ def spin_until(executor, predicate, timeout):
 
 
 def run(args):
-    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS transport every mtaps process uses)
+    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_ros.core.config import ConfigError, load_config

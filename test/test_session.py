@@ -5,7 +5,7 @@ import subprocess
 from dataclasses import replace
 
 import numpy as np
-import pytest
+from mcap.reader import make_reader
 
 from conftest import VENV
 from mtaps_ros.core.config import Condition, load_config
@@ -34,8 +34,8 @@ def write_config(tmp_path, tables_file=None):
     return path
 
 
-def run_session(config, ros_env, out):
-    done = subprocess.run([VENV / "bin" / "mtaps", "session", config, "--json", out, "--timeout", "90"],
+def run_session(config, ros_env, out, *extra):
+    done = subprocess.run([VENV / "bin" / "mtaps", "session", config, "--json", out, "--timeout", "90", *extra],
                           env=ros_env, capture_output=True, text=True, timeout=150)
     assert done.returncode == 0, done.stdout + done.stderr
     return json.loads(out.read_text()), done.stdout
@@ -50,7 +50,8 @@ def episode_end_statuses(log):
 
 
 def test_switching_oracles_arrive_leave_and_merge(tmp_path, ros_env):
-    log, summary = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
+    bag = tmp_path / "bags" / "switch"
+    log, summary = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json", "--record", bag)
     assert len(log["rewards"]) == EPISODES
     kinds = [(e["teacher_id"], e["kind"], e["episode"]) for e in log["events"]]
     assert ("biased_right", "ARRIVE", 0) in kinds and ("biased_left", "ARRIVE", SWITCH) in kinds
@@ -68,6 +69,10 @@ def test_switching_oracles_arrive_leave_and_merge(tmp_path, ros_env):
     assert np.abs(f_right).sum() > 0
     np.testing.assert_array_equal(after["global_f"], max(weight, 0.0) * f_right)
     assert "biased_right" in summary and "biased_left" in summary
+    # --record started the recorder before the steps: the bag holds every transition the session saw.
+    with open(bag / "switch_0.mcap", "rb") as handle:
+        recorded = sum(1 for _ in make_reader(handle).iter_messages(topics=["/mtaps/transition"]))
+    assert recorded == len(log["transitions"])
 
 
 def test_lockstep_session_equals_headless_runner(tmp_path, ros_env):
