@@ -1,8 +1,11 @@
 """The human teacher in a real terminal (tmux): the grid on screen, '+'/'-' reach the learner exactly as
 typed and name the step that was shown, 'q' and Ctrl-C send LEAVE and restore the terminal; a clear error
 when stdin is not a terminal."""
+import os
+import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -59,10 +62,9 @@ def start_teacher(tmux, tmp_path, teacher_id):
     return before, after
 
 
-def teach(tmux, tmp_path, teacher_id, log, keys, leave_keys):
-    """Type `keys` one at a time once the grid shows, then `leave_keys`; returns the pane's screen while the
-    teacher ran and the terminal settings before and after it."""
-    before, after = tmp_path / f"{teacher_id}.before", tmp_path / f"{teacher_id}.after"
+def teach(tmux, teacher_id, log, keys):
+    """Type `keys` one at a time once the grid shows, each once the previous one's Feedback came; returns
+    the screen after the last."""
     wait_for(lambda: "@" in tmux.screen() and "episode" in tmux.screen(), 30, message="the grid with the agent")
     # The ARRIVE is transient_local: once the test's observer has it, it has discovered this teacher and
     # will get its feedback (a message sent before that would be lost to the observer, not to the learner).
@@ -73,10 +75,21 @@ def teach(tmux, tmp_path, teacher_id, log, keys, leave_keys):
         sent = sum(1 for f in log.feedback if f["teacher_id"] == teacher_id)
         wait_for(lambda: sum(1 for f in log.feedback if f["teacher_id"] == teacher_id) > sent, 10,
                  message=f"the feedback of key {key!r}; {len(log.transitions)} steps; the screen:\n{tmux.screen()}")
-    screen = tmux.screen()
-    tmux.type(*leave_keys)
+    return tmux.screen()
+
+
+def settings_after_exit(before, after):
+    """The terminal settings (stty -g) from before the teacher started and after it exited."""
     wait_for(lambda: after.exists() and after.read_text(), 15, message="the teacher to exit")
-    return screen, before.read_text(), after.read_text()
+    return before.read_text(), after.read_text()
+
+
+def teacher_pid(tmux):
+    """The human teacher running in the pane: the pane shell's child process."""
+    shell = int(tmux.run("list-panes", "-t", "0", "-F", "#{pane_pid}").split()[0])
+    children = Path(f"/proc/{shell}/task/{shell}/children").read_text().split()
+    assert len(children) == 1, children
+    return int(children[0])
 
 
 def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, processes):
@@ -86,10 +99,12 @@ def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, proc
     try:
         with observing(ros_env) as log:
             # The subscribers first: the env and learner then discover them while starting up.
-            start_teacher(tmux, tmp_path, "alice")
+            settings = start_teacher(tmux, tmp_path, "alice")
             processes.node("env_node", "--ros-args", "--params-file", config)
             processes.node("learner_node", "--ros-args", "--params-file", config, "-p", "wait_for_subscribers:=1")
-            screen, before, after = teach(tmux, tmp_path, "alice", log, ["+", "-", "="], ["q"])
+            screen = teach(tmux, "alice", log, ["+", "-", "="])
+            tmux.type("q")
+            before, after = settings_after_exit(*settings)
             # env_a's rows as drawn (the agent, '@', covers one cell of one row at most)
             assert "@" in screen and (". H H H ." in screen or "G . H . G" in screen)
             assert "'+' or '=' good move" in screen and "'-' bad move" in screen and "'q' leave" in screen
@@ -110,11 +125,21 @@ def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, proc
             shape = (merged["num_states"], merged["num_actions"])
             np.testing.assert_array_equal(np.reshape(merged["global_f"], shape), feedback_table(alice, shape))
 
-            start_teacher(tmux, tmp_path, "bob")
-            _, before, after = teach(tmux, tmp_path, "bob", log, ["-"], ["C-c"])
+            settings = start_teacher(tmux, tmp_path, "bob")
+            teach(tmux, "bob", log, ["-"])
+            tmux.type("C-c")
+            before, after = settings_after_exit(*settings)
             assert after == before, "Ctrl-C left the terminal in cbreak mode"
             wait_for(lambda: any(e["teacher_id"] == "bob" and e["kind"] == "LEAVE" for e in log.events), 10,
                      message="bob's LEAVE after Ctrl-C")
+
+            settings = start_teacher(tmux, tmp_path, "carol")
+            teach(tmux, "carol", log, [])
+            os.kill(teacher_pid(tmux), signal.SIGTERM)
+            before, after = settings_after_exit(*settings)
+            assert after == before, "SIGTERM left the terminal in cbreak mode"
+            wait_for(lambda: any(e["teacher_id"] == "carol" and e["kind"] == "LEAVE" for e in log.events), 10,
+                     message="carol's LEAVE after SIGTERM")
     finally:
         tmux.close()
 
