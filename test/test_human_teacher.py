@@ -149,3 +149,13 @@ def test_not_a_terminal_is_a_clear_error(ros_env):
                           stdin=subprocess.PIPE, capture_output=True, text=True, timeout=30)
     assert done.returncode == 2
     assert "stdin is not a terminal" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_message_strings_cannot_write_escape_sequences():
+    from mtaps_ros.nodes.terminal import render_view
+    hostile_map = "..S\x1b[2J..\n.H\x9b31m...\nG\x07...G"
+    shown = {"episode": 1, "step": 2, "state": 2, "action": 1, "reward": -0.5, "next_state": 3}
+    screen = render_view("eve\x1b]0;owned\x07", (hostile_map, 5, 2), shown, -0.5, {1: 0, -1: 0}, "keys",
+                         note="\x1b[31mred")
+    assert not any(ch in screen for ch in "\x1b\x07\x9b")
+    assert "'eve?]0;owned?'" in screen and ". H ? 3 1 m" in screen and "?[31mred" in screen
