@@ -1,10 +1,6 @@
 """Messages to and from core values: the only place that knows both the .msg fields and the core's dicts."""
 from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, TeacherTables
 
-from mtaps_ros.core import learner as core_learner
-
-EVENT_KINDS = {TeacherEvent.ARRIVE: core_learner.ARRIVE, TeacherEvent.LEAVE: core_learner.LEAVE,
-               TeacherEvent.LOST: core_learner.LOST}
 EVENT_NAMES = {TeacherEvent.ARRIVE: "ARRIVE", TeacherEvent.LEAVE: "LEAVE", TeacherEvent.LOST: "LOST"}
 
 

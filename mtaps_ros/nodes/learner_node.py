@@ -51,6 +51,7 @@ class LearnerNode(Node):
         self.left = set()                   # teachers whose LEAVE (or LOST) the learner got
         self.alive_watch = {}               # teacher id -> subscription to its liveliness
         self.held_feedback = {}             # (episode, step) -> {teacher id: Feedback}
+        self.state, self.step = None, 0     # where the next action is taken
         self.taken = None                   # the Action the learner took and awaits the Transition of
         self.transition = None              # that Transition, once it came
         self.stream = None                  # the learner's random stream, once max_moves is known
@@ -88,8 +89,8 @@ class LearnerNode(Node):
 
     def start_if_ready(self):
         """Start episode 0 once the map is known, every awaited teacher has arrived, the env is connected and
-        the awaited status subscribers are matched. Early events are
-        applied awaited teachers first, in wait_for_teachers order, as the headless runner schedules them."""
+        the awaited status subscribers are matched. The early events are applied ARRIVEs first, the awaited
+        teachers in wait_for_teachers order, which is the order in which the headless runner schedules them."""
         if self.early_events is None:
             return
         arrived = {msg.teacher_id for msg in self.early_events if msg.kind == TeacherEvent.ARRIVE}
@@ -106,7 +107,6 @@ class LearnerNode(Node):
         self.learner.begin_episode(0)
         self.after_events()
         self.state = self.info.start_state
-        self.step = 0
         self.act()
 
     def env_connected(self):
