@@ -6,6 +6,7 @@ node with `--ros-args --params-file CONFIG`, runs `mtaps.episodes` episodes, sto
 seen and the feedback counts. Human teachers join from other terminals with `mtaps teach --id NAME`.
 With --record DIR the recorder node writes the session's bag to DIR."""
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -27,6 +28,8 @@ def configure(parser):
     parser.add_argument("--json", metavar="FILE", help="write every transition, feedback, event and the final "
                                                       "learner status to FILE")
     parser.add_argument("--timeout", type=float, default=600.0, help="give up after this many seconds (600)")
+    parser.add_argument("--logs", metavar="DIR", help="keep each node's output in DIR/<node>.log (default: a "
+                                                      "temporary folder, kept only when the session fails)")
 
 
 def node_commands(config_path, config, record_dir=None):
@@ -233,7 +236,8 @@ def run(args):
         print(f"mtaps session: {error}", file=sys.stderr)
         return 2
     log = SessionLog(config.episodes)
-    log_dir = tempfile.mkdtemp(prefix="mtaps-session-")
+    log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")
+    Path(log_dir).mkdir(parents=True, exist_ok=True)
     children = Children(log_dir)
     rclpy.init(args=[])
     observer = make_observer(log)
@@ -269,12 +273,13 @@ def run(args):
         observer.destroy_node()
         rclpy.try_shutdown()
     print(f"session {args.config}: " + log.summary(seconds))
-    print(f"node logs: {log_dir}")
     if args.json:
         Path(args.json).write_text(json.dumps(log.to_json()) + "\n")
     if problem:
-        print(f"mtaps session: {problem}", file=sys.stderr)
+        print(f"mtaps session: {problem}\nnode logs: {log_dir}", file=sys.stderr)
         return 1
+    if not args.logs:
+        shutil.rmtree(log_dir, ignore_errors=True)
     return 0
 
 
