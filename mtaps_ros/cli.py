@@ -1,36 +1,44 @@
-"""`mtaps`: one command, a subcommand per job. Each subcommand lives in its own module, imported lazily,
-so that `mtaps experiment` or `mtaps score` never import rclpy."""
+"""mtaps: run experiments and live sessions, teach from a terminal, and score, compare, replay, repair
+and fit teachers from recorded bags.
+
+Each subcommand lives in its own module (with `configure(parser)` and `run(args) -> int`, its docstring the
+help text). Only the chosen one is imported, so `mtaps experiment` and `mtaps score` never load rclpy."""
 import argparse
 import importlib
 import sys
 
-# subcommand -> module defining `configure(parser)` and `run(args) -> int`
+# subcommand -> (module, one-line summary for `mtaps --help`)
 COMMANDS = {
-    "experiment": "mtaps_ros.core.experiment_cli",
-    "session": "mtaps_ros.session",
-    "teach": "mtaps_ros.nodes.human_teacher",
-    "score": "mtaps_ros.bag.score",
-    "compare": "mtaps_ros.bag.compare",
-    "play": "mtaps_ros.bag.play",
-    "recover": "mtaps_ros.bag.recover",
-    "fit-teacher": "mtaps_ros.bag.fit_teacher",
+    "experiment": ("mtaps_ros.core.experiment_cli", "run a Figure 2 experiment headless, over many trials"),
+    "session": ("mtaps_ros.session", "run a live session: env, learner and oracle teachers as ROS 2 nodes"),
+    "teach": ("mtaps_ros.nodes.human_teacher", "teach the learner from this terminal (+/- keys)"),
+    "score": ("mtaps_ros.bag.score", "score recorded sessions: rewards, Q-difference, teachers, switch dips"),
+    "compare": ("mtaps_ros.bag.compare", "overlay sessions or conditions in the Figure 2 layout"),
+    "play": ("mtaps_ros.bag.play", "replay a bag onto live topics, with its timing or scaled"),
+    "recover": ("mtaps_ros.bag.recover", "repair a bag whose writer died without closing it"),
+    "fit-teacher": ("mtaps_ros.bag.fit_teacher", "fit the Section 4 teacher model to a recorded teacher"),
 }
 
 
-def build_parser():
-    parser = argparse.ArgumentParser(prog="mtaps", description=__doc__.split("\n")[0])
+def build_parser(chosen):
+    """The parser, with the `chosen` subcommand's module imported and its options configured."""
+    parser = argparse.ArgumentParser(prog="mtaps", description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name, module_name in COMMANDS.items():
-        module = importlib.import_module(module_name)
-        sub = subparsers.add_parser(name, help=module.__doc__.strip().split("\n")[0],
-                                    description=module.__doc__)
-        module.configure(sub)
-        sub.set_defaults(run=module.run)
+    for name, (module_name, summary) in COMMANDS.items():
+        sub = subparsers.add_parser(name, help=summary, formatter_class=argparse.RawDescriptionHelpFormatter)
+        if name == chosen:
+            module = importlib.import_module(module_name)
+            sub.description = module.__doc__
+            module.configure(sub)
+            sub.set_defaults(run=module.run)
     return parser
 
 
 def main(argv=None):
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    chosen = next((arg for arg in argv if not arg.startswith("-")), None)
+    args = build_parser(chosen).parse_args(argv)
     return args.run(args)
 
 
