@@ -4,7 +4,6 @@ when stdin is not a terminal."""
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
