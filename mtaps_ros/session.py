@@ -225,10 +225,15 @@ def spin_until(executor, predicate, timeout):
     return predicate()
 
 
+def stop_on_sigterm(signum, frame):
+    raise KeyboardInterrupt
+
+
 def run(args):
     import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from mtaps_ros.core.config import ConfigError, load_config
     try:
         config = load_config(args.config)
@@ -239,7 +244,10 @@ def run(args):
     log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     children = Children(log_dir)
-    rclpy.init(args=[])
+    # Our handlers, not rclpy's: rclpy's would shut the context down under the final spin below.
+    signal.signal(signal.SIGTERM, stop_on_sigterm)     # a killed session still stops its nodes by pid
+    signal.signal(signal.SIGINT, signal.default_int_handler)   # also when started with SIGINT ignored
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     observer = make_observer(log)
     executor = SingleThreadedExecutor()
     executor.add_node(observer)
