@@ -16,7 +16,7 @@ from rosbags.rosbag2.storage_mcap import MCAPFile
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from mtaps_ros.bag import qos, schema
-from mtaps_ros.bag.headless import TOPICS as DESIGN_TOPICS
+from mtaps_ros.bag.qos import TOPICS as DESIGN_TOPICS
 from mtaps_ros.bag.reader import BagReader, BagReadError
 from mtaps_ros.bag.writer import BagExistsError, BagWriter
 

@@ -9,7 +9,8 @@ from rosbags.rosbag2.storage_mcap import MCAPFile
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from headless_bags import SMOKE, mtaps, recorded  # noqa: F401  (recorded: the module fixture)
-from mtaps_ros.bag.headless import TOPICS, trial_bag_path
+from mtaps_ros.bag.headless import trial_bag_path
+from mtaps_ros.bag.qos import TOPICS
 from mtaps_ros.bag.qos import load_profiles
 from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.core.gridworld import true_q

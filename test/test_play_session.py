@@ -9,7 +9,7 @@ from rosbags.typesys import Stores, get_typestore
 from conftest import ROOT, wait_for
 from test_recover import MTAPS
 
-from mtaps_ros.bag.headless import TOPICS as DESIGN_TOPICS
+from mtaps_ros.bag.qos import TOPICS as DESIGN_TOPICS
 from mtaps_ros.bag.reader import BagReader
 
 CONFIG = ROOT / "config" / "sessions" / "demo.yaml"

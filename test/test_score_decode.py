@@ -2,7 +2,7 @@
 every type of the project, decodes to the same field values."""
 from headless_bags import recorded  # noqa: F401  (the module fixture)
 from mtaps_ros.bag.decode import FastDecoderFactory
-from mtaps_ros.bag.headless import TOPICS
+from mtaps_ros.bag.qos import TOPICS
 from mtaps_ros.bag.reader import BagReader
 
 

@@ -9,15 +9,6 @@ from mtaps_ros.bag.session import (TOPIC_ACTION, TOPIC_ENV_INFO, TOPIC_EVENTS, T
                                    TOPIC_TRANSITION)
 from mtaps_ros.bag.writer import BagWriter
 
-# The Topics table of docs/DESIGN.md, as the publishers of a live session offer them.
-TOPICS = {
-    TOPIC_ACTION: ("mtaps_interfaces/msg/Action", qos.profile(depth=100)),
-    TOPIC_TRANSITION: ("mtaps_interfaces/msg/Transition", qos.profile(depth=100)),
-    TOPIC_FEEDBACK: ("mtaps_interfaces/msg/Feedback", qos.profile(depth=100)),
-    TOPIC_EVENTS: ("mtaps_interfaces/msg/TeacherEvent", qos.profile(durability="transient_local", depth=100)),
-    TOPIC_STATUS: ("mtaps_interfaces/msg/LearnerStatus", qos.profile(depth=10)),
-    TOPIC_ENV_INFO: ("mtaps_interfaces/msg/EnvInfo", qos.profile(durability="transient_local", depth=1)),
-}
 EVENT_KINDS = {"arrive": 0, "leave": 1, "lost": 2}
 CLOCK_START_NS = 1_000_000_000
 CLOCK_TICK_NS = 1_000_000
@@ -32,7 +23,7 @@ class SyntheticBag:
 
     def __init__(self, path):
         self.writer = BagWriter(path)
-        for topic, (type_name, profile) in TOPICS.items():
+        for topic, (type_name, profile) in qos.TOPICS.items():
             self.writer.add_topic(topic, type_name, [profile])
         self.now_ns = CLOCK_START_NS
 

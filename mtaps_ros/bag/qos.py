@@ -3,6 +3,8 @@ kept verbatim as the channel's `offered_qos_profiles` and in metadata.yaml. Plai
 the recorder, the headless writer and `mtaps play` share one format."""
 import yaml
 
+from mtaps_ros import topics
+
 # rmw's RMW_DURATION_INFINITE, {9223372036854 s, 775807 ns}: INT64_MAX nanoseconds.
 INFINITE_NS = 2**63 - 1
 HISTORY = ("system_default", "keep_last", "keep_all", "unknown")
@@ -91,3 +93,9 @@ def incompatibility(requested, offered):
     if requested["durability"] == "transient_local" and offered["durability"] == "volatile":
         return "it offers volatile, the recording subscribed transient_local"
     return ""
+
+
+# The topics of mtaps_ros/topics.py with the QoS their live publishers offer: topic -> (type, profile dict)
+TOPICS = {topic.name: (topic.type_name, profile(durability="transient_local" if topic.transient_local
+                                               else "volatile", depth=topic.depth))
+          for topic in topics.BY_KEY.values()}

@@ -5,15 +5,16 @@ from pathlib import Path
 
 import numpy as np
 
+from mtaps_ros import topics
 from mtaps_ros.bag.decode import FastDecoderFactory
 from mtaps_ros.bag.reader import BagReader, BagReadError
 
-TOPIC_ENV_INFO = "/mtaps/env/info"
-TOPIC_FEEDBACK = "/mtaps/feedback"
-TOPIC_TRANSITION = "/mtaps/transition"
-TOPIC_STATUS = "/mtaps/learner/status"
-TOPIC_EVENTS = "/mtaps/teacher_events"
-TOPIC_ACTION = "/mtaps/action"
+TOPIC_ENV_INFO = topics.ENV_INFO.name
+TOPIC_FEEDBACK = topics.FEEDBACK.name
+TOPIC_TRANSITION = topics.TRANSITION.name
+TOPIC_STATUS = topics.STATUS.name
+TOPIC_EVENTS = topics.TEACHER_EVENTS.name
+TOPIC_ACTION = topics.ACTION.name
 # What scoring reads; /mtaps/action adds nothing a Transition does not say, so it is never decoded.
 SCORED_TOPICS = (TOPIC_ENV_INFO, TOPIC_FEEDBACK, TOPIC_TRANSITION, TOPIC_STATUS, TOPIC_EVENTS)
 

@@ -1,20 +1,18 @@
-"""The QoS of every /mtaps topic (docs/DESIGN.md, Topics), in one place so that publishers, subscribers and
-the recorder always match: a mismatch in durability or reliability silently drops messages."""
+"""rclpy QoS profiles of the /mtaps topics, built from the one table in mtaps_ros/topics.py, and the
+teachers' liveliness heartbeat."""
 import re
 
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
+from mtaps_ros import topics
 
-def _reliable(depth, durability=DurabilityPolicy.VOLATILE):
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+
+def _profile(topic):
+    durability = DurabilityPolicy.TRANSIENT_LOCAL if topic.transient_local else DurabilityPolicy.VOLATILE
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=topic.depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=durability)
 
-
-STEP = _reliable(100)                       # action, transition, feedback
-EVENTS = _reliable(100, DurabilityPolicy.TRANSIENT_LOCAL)
-STATUS = _reliable(10)
-ENV_INFO = _reliable(1, DurabilityPolicy.TRANSIENT_LOCAL)
 
 # A teacher's heartbeat: the middleware asserts it while the process lives, so a kill -9 shows up as a lapsed
 # lease about 1 s later, with no LEAVE message needed.
@@ -23,14 +21,7 @@ ALIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reliabi
                    durability=DurabilityPolicy.VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
                    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 
-TOPICS = {
-    "action": ("/mtaps/action", STEP),
-    "transition": ("/mtaps/transition", STEP),
-    "feedback": ("/mtaps/feedback", STEP),
-    "teacher_events": ("/mtaps/teacher_events", EVENTS),
-    "status": ("/mtaps/learner/status", STATUS),
-    "env_info": ("/mtaps/env/info", ENV_INFO),
-}
+TOPICS = {key: (topic.name, _profile(topic)) for key, topic in topics.BY_KEY.items()}
 
 
 # A teacher id is a ROS name token: it names the teacher's node and its alive topic.

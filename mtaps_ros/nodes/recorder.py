@@ -14,7 +14,6 @@ import functools
 import time
 
 from mtaps_ros.bag import qos
-from mtaps_ros.bag.headless import TOPICS as DESIGN_TOPICS
 from mtaps_ros.core.params import DOUBLE, STRING, Param
 from mtaps_ros.nodes import runtime
 
@@ -69,7 +68,7 @@ def build_node(options, source):
             self.profiles = {}          # topic -> the QoS dict subscribed with
             self.skipped = set()
             self.warned = set()
-            for topic, (type_name, offer) in DESIGN_TOPICS.items():
+            for topic, (type_name, offer) in qos.TOPICS.items():
                 if under(topic, self.prefix):
                     self.subscribe(topic, type_name, [offer])
             self.poll()

@@ -1,0 +1,25 @@
+"""Every /mtaps topic of a session: name, message type and QoS (docs/DESIGN.md, Topics), in one table
+without rclpy. The nodes build their rclpy profiles from it, and the recorder and the headless bag writer
+their rosbag2 QoS dicts, so a live session, its recording and a headless run always agree (a mismatch in
+durability or reliability silently drops messages)."""
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type_name: str                  # pkg/msg/Type
+    depth: int                      # keep_last depth; every topic is reliable
+    transient_local: bool = False   # late joiners (and bags) still get what was published before
+
+
+ACTION = Topic("/mtaps/action", "mtaps_interfaces/msg/Action", 100)
+TRANSITION = Topic("/mtaps/transition", "mtaps_interfaces/msg/Transition", 100)
+FEEDBACK = Topic("/mtaps/feedback", "mtaps_interfaces/msg/Feedback", 100)
+TEACHER_EVENTS = Topic("/mtaps/teacher_events", "mtaps_interfaces/msg/TeacherEvent", 100, transient_local=True)
+STATUS = Topic("/mtaps/learner/status", "mtaps_interfaces/msg/LearnerStatus", 10)
+ENV_INFO = Topic("/mtaps/env/info", "mtaps_interfaces/msg/EnvInfo", 1, transient_local=True)
+
+# by the short names the nodes use
+BY_KEY = {"action": ACTION, "transition": TRANSITION, "feedback": FEEDBACK, "teacher_events": TEACHER_EVENTS,
+          "status": STATUS, "env_info": ENV_INFO}
