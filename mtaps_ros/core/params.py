@@ -61,6 +61,25 @@ LEARNER_NODE = (
     Param("tables_file", STRING, "", "npz of the global tables, loaded at start and saved on exit ('' = none)"),
 )
 
+# Set by `mtaps session` on the live learner alone; not part of a config's learner section.
+LEARNER_LIVE = (
+    Param("wait_for_teachers", STRING_ARRAY, None,
+          "teacher ids whose ARRIVE the learner waits for before it acts (the session sets it)"),
+    Param("wait_for_subscribers", INTEGER, 0, "subscribers of /mtaps/learner/status (session observer, recorder) "
+          "the learner waits for before it acts, so that they miss no step", 0, 1000),
+)
+
+HUMAN_TEACHER = (
+    Param("teacher_id", STRING, "", "this teacher's id ('' = the node name)"),
+)
+
+RECORDER = (
+    Param("output", STRING, "", "the bag directory to create, bags/NAME (default bags/mtaps_<date>_<time>)"),
+    Param("topic_prefix", STRING, "/mtaps", "record every topic under this namespace"),
+    Param("poll_period", DOUBLE, 0.25, "seconds between looks at the ROS graph for new topics", 0.01, 10.0),
+    Param("flush_period", DOUBLE, 0.5, "seconds between flushes to disk: what a kill -9 can lose", 0.01, 1.0),
+)
+
 TEACHER = (
     Param("model", STRING, "perfect", "Section 4 preset", choices=("perfect", "biased", "random", "adversarial")),
     Param("prefer", STRING, "right", "biased: the side of the goals it prefers (of the start column)",
@@ -86,8 +105,8 @@ MTAPS = (
     Param("conditions", MAPPING, None, "experiment: name -> {teachers: [...], learner overrides}"),
 )
 
-GROUPS = {"shared": SHARED, "env_node": ENV_NODE, "learner_node": LEARNER_NODE, "teacher": TEACHER,
-          "mtaps": MTAPS}
+GROUPS = {"shared": SHARED, "env_node": ENV_NODE, "learner_node": LEARNER_NODE, "learner_live": LEARNER_LIVE,
+          "teacher": TEACHER, "human_teacher": HUMAN_TEACHER, "recorder": RECORDER, "mtaps": MTAPS}
 
 
 def group(name):

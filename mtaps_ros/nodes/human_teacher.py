@@ -14,8 +14,7 @@ from mtaps_ros.nodes import qos, runtime, terminal
 from mtaps_ros.nodes.presence import Presence
 from mtaps_interfaces.msg import EnvInfo, Feedback, Transition
 
-TEACHER_ID = table.Param("teacher_id", table.STRING, "", "this teacher's id ('' = the node name)")
-PARAMS = (TEACHER_ID,)
+PARAMS = table.HUMAN_TEACHER
 KEYS = {"+": 1, "=": 1, "-": -1}
 KEY_HELP = "keys:  '+' or '=' good move   '-' bad move   'q' leave"
 KEY_POLL_S = 0.05

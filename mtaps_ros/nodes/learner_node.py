@@ -21,12 +21,7 @@ from mtaps_ros.nodes import convert, qos, runtime
 from mtaps_ros.nodes.streams import StepStream
 from mtaps_interfaces.msg import Action, EnvInfo, Feedback, LearnerStatus, TeacherEvent, Transition
 
-WAIT_FOR_TEACHERS = table.Param("wait_for_teachers", table.STRING_ARRAY, None,
-                                "teacher ids whose ARRIVE the learner waits for before it acts (the session sets it)")
-WAIT_FOR_SUBSCRIBERS = table.Param("wait_for_subscribers", table.INTEGER, 0,
-                                   "subscribers of /mtaps/learner/status (session observer, recorder) the learner "
-                                   "waits for before it acts, so that they miss no step", 0, 1000)
-PARAMS = table.SHARED + table.LEARNER_NODE + (WAIT_FOR_TEACHERS, WAIT_FOR_SUBSCRIBERS)
+PARAMS = table.SHARED + table.LEARNER_NODE + table.LEARNER_LIVE
 SUBSCRIBER_POLL_S = 0.05
 LEARNER_KEYS = tuple(param.name for param in table.LEARNER_NODE)
 # A LEAVE sent just before a teacher exits may be handled after its liveliness lapse: wait this long first.

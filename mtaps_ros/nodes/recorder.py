@@ -14,15 +14,9 @@ import functools
 import time
 
 from mtaps_ros.bag import qos
-from mtaps_ros.core.params import DOUBLE, STRING, Param
+from mtaps_ros.core.params import RECORDER
 from mtaps_ros.nodes import runtime
 
-RECORDER = (
-    Param("output", STRING, "", "the bag directory to create, bags/NAME (default bags/mtaps_<date>_<time>)"),
-    Param("topic_prefix", STRING, "/mtaps", "record every topic under this namespace"),
-    Param("poll_period", DOUBLE, 0.25, "seconds between looks at the ROS graph for new topics", 0.01, 10.0),
-    Param("flush_period", DOUBLE, 0.5, "seconds between flushes to disk: what a kill -9 can lose", 0.01, 1.0),
-)
 # A deep reader queue: the recorder must never be the reason a message is missing from the bag.
 SUBSCRIPTION_DEPTH = 1000
 
