@@ -121,9 +121,12 @@ class SessionLog:
         for event in self.events:
             extra = f", leaves at {event['leave_episode']}" if event["kind"] == "ARRIVE" and event["leave_episode"] else ""
             lines.append(f"  {event['teacher_id']}: {event['kind']} at episode {event['episode']}{extra}")
-        lines += ["", "feedback:  teacher  positive  negative  abstain"]
-        for teacher, counts in sorted(self.feedback_counts().items()):
-            lines.append(f"  {teacher}  {counts['positive']}  {counts['negative']}  {counts['abstain']}")
+        counts_by_teacher = sorted(self.feedback_counts().items())
+        width = max([len("teacher")] + [len(teacher) for teacher, _ in counts_by_teacher])
+        lines += ["", "feedback:", f"  {'teacher':<{width}}  positive  negative  abstain"]
+        for teacher, counts in counts_by_teacher:
+            lines.append(f"  {teacher:<{width}}  {counts['positive']:8d}  {counts['negative']:8d}  "
+                         f"{counts['abstain']:7d}")
         if self.status and self.status["merged_teacher_ids"]:
             weights = ", ".join(f"{t} {w:+.3f}" for t, w in zip(self.status["merged_teacher_ids"],
                                                                 self.status["merged_weights"]))
