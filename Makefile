@@ -39,6 +39,7 @@ test: setup
 bench: setup
 	$(PY) bench/experiment.py
 	$(PY) bench/bag_io.py
+	$(PY) bench/nodes_session.py
 
 reproduce: setup
 	for panel in fig2a fig2b fig2c; do $(VENV)/bin/mtaps experiment config/experiments/$$panel.yaml --out out/$$panel --jobs 2 || exit 1; done
