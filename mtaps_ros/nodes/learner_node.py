@@ -42,7 +42,7 @@ class LearnerNode(Node):
         self.learner = None                 # built from the first EnvInfo
         self.info = None
         self.early_events = []              # events that came before the learner could start
-        self.scheduled_leave = set()        # teachers whose ARRIVE carried their leave episode
+        self.scheduled_leave = {}           # teacher id -> the leave episode its ARRIVE announced
         self.left = set()                   # teachers whose LEAVE (or LOST) the learner got
         self.alive_watch = {}               # teacher id -> subscription to its liveliness
         self.held_feedback = {}             # (episode, step) -> {teacher id: Feedback}
@@ -122,8 +122,16 @@ class LearnerNode(Node):
             self.early_events.append(msg)
             self.start_if_ready()
             return
+        before = self.event_footprint()
         self.apply_event(msg)
-        self.after_events()
+        if self.event_footprint() != before:    # it took effect now, not at a later episode's start
+            self.after_events()
+
+    def event_footprint(self):
+        """What a teacher event changes when it takes effect. An event for a later episode is published in
+        that episode's status, so the statuses of a session do not depend on when its events were delivered
+        (and a replay reproduces them exactly)."""
+        return (tuple(self.learner.teachers), len(self.learner.merged_ids), tuple(self.learner.rejected.values()))
 
     def started(self):
         return self.learner is not None and self.learner.episode >= 0
@@ -133,12 +141,15 @@ class LearnerNode(Node):
         if msg.kind == TeacherEvent.ARRIVE:
             leave = msg.leave_episode if msg.leave_episode > msg.episode else -1
             if leave >= 0:
-                self.scheduled_leave.add(teacher_id)
+                self.scheduled_leave[teacher_id] = leave
             self.left.discard(teacher_id)
             self.learner.arrive(teacher_id, msg.episode, leave)
         elif teacher_id not in self.left:
             self.left.add(teacher_id)
-            if teacher_id not in self.scheduled_leave or teacher_id in self.learner.teachers:
+            # The LEAVE its ARRIVE announced is already scheduled, however early or late this message comes
+            # (a replay can deliver it while earlier transitions still wait in the queue); a teacher quitting
+            # before its announced episode leaves now.
+            if msg.episode < self.scheduled_leave.get(teacher_id, msg.episode + 1):
                 self.learner.leave(teacher_id, msg.episode)
 
     def after_events(self):
