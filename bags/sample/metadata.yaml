@@ -4,10 +4,10 @@ rosbag2_bagfile_information:
   relative_file_paths:
   - sample_0.mcap
   starting_time:
-    nanoseconds_since_epoch: 1797081431636936602
+    nanoseconds_since_epoch: 1797084455534864318
   duration:
-    nanoseconds: 3254111056
-  message_count: 313
+    nanoseconds: 3224630945
+  message_count: 312
   topics_with_message_count:
   - topic_metadata:
       name: /mtaps/action
@@ -63,7 +63,7 @@ rosbag2_bagfile_information:
         \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
         \  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_64492b29bc3b34a1996be40ca7524430c65466c24fb190b363fa9c7f51cbc6db
-    message_count: 24
+    message_count: 23
   - topic_metadata:
       name: /mtaps/env/info
       type: mtaps_interfaces/msg/EnvInfo
@@ -102,9 +102,9 @@ rosbag2_bagfile_information:
   files:
   - path: sample_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797081431636936602
+      nanoseconds_since_epoch: 1797084455534864318
     duration:
-      nanoseconds: 3254111056
-    message_count: 313
+      nanoseconds: 3224630945
+    message_count: 312
   custom_data: null
   ros_distro: jazzy
