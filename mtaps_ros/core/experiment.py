@@ -12,7 +12,8 @@ import numpy as np
 from mtaps_ros.core.config import scaled_schedule
 from mtaps_ros.core.gridworld import q_difference, true_q
 from mtaps_ros.core.learner import Learner
-from mtaps_ros.core.rng import batch_uniforms
+from mtaps_ros.core.policy import exploration, greedy_pick
+from mtaps_ros.core.rng import UniformStream
 from mtaps_ros.core.teachers import TeacherModel
 
 LEARNER_STREAM = "learner"
@@ -67,29 +68,50 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
     rewards = np.zeros((batch, episodes))
     q_diff = np.zeros((batch, episodes))
     steps = np.zeros((batch, episodes), dtype=np.int64)
+    # Flat indices: a move is s * A + a on the grid's and teachers' tables, an entry (b * S + s) * A + a
+    # on the learner's; every per-state lookup is one take.
+    num_actions, params = grid.num_actions, condition.learner
+    cell_offsets = np.arange(batch) * grid.num_states
+    entry_offsets = cell_offsets * num_actions
+    next_state_of, reward_of = grid.next_state.ravel(), grid.reward.ravel()
+    bootstrap_of = gamma * ~grid.terminal
+    learner_stream = UniformStream(seed, trial_ids, LEARNER_STREAM, (max_moves, 2))
+    teacher_streams = {teacher_id: UniformStream(seed, trial_ids, teacher_id, (max_moves, 2))
+                       for teacher_id in condition.teachers}
     for episode in range(episodes):
         learner.begin_episode(episode)
         if observer is not None:
             report_teacher_events(observer, trial_ids, schedule, models, episode)
         present = learner.present_teachers()
-        learner_uniforms = batch_uniforms(seed, trial_ids, LEARNER_STREAM, episode, (max_moves, 2))
-        teacher_uniforms = {teacher_id: batch_uniforms(seed, trial_ids, teacher_id, episode, (max_moves, 2))
-                            for teacher_id in present}
+        u_explore, u_pick = by_step(learner_stream.episode(episode))
+        explores, random_actions = exploration(params.theta, u_explore, u_pick, num_actions)
+        teacher_draws = {}  # teacher_id -> (+1 where feedback is given else 0, its negative, u_sign), by step
+        for teacher_id in present:
+            u_give, u_sign = by_step(teacher_streams[teacher_id].episode(episode))
+            given = models[teacher_id].gives(episode, u_give).astype(np.int8)
+            teacher_draws[teacher_id] = (given, -given, u_sign)
         states = np.full(batch, grid.start, dtype=np.int64)
         active = np.ones(batch, dtype=bool)
+        episode_rewards = np.zeros(batch)
+        episode_steps = np.zeros(batch, dtype=np.int64)
         for step in range(max_moves):
-            actions = learner.act(states, learner_uniforms[:, step])
-            feedback = {teacher_id: models[teacher_id].respond(states, actions, episode,
-                                                               teacher_uniforms[teacher_id][:, step])
-                        for teacher_id in present}
-            for teacher_id, values in feedback.items():
-                learner.apply_feedback(teacher_id, states, actions, values * active)
-            next_states = grid.next_state[states, actions]
-            step_rewards = grid.reward[states, actions]
-            done = grid.terminal[next_states]
-            learner.apply_transition(states, actions, step_rewards, next_states, done, active)
-            rewards[:, episode] += step_rewards * active
-            steps[:, episode] += active
+            pi = learner.policy_at(cell_offsets + states)
+            actions = np.where(explores[step], random_actions[step], greedy_pick(pi, u_pick[step]))
+            moves = states * num_actions + actions
+            entries = entry_offsets + moves
+            feedback = {}
+            for teacher_id, (positive, negative, u_sign) in teacher_draws.items():
+                values = np.where(models[teacher_id].approves(moves, u_sign[step]), positive[step], negative[step])
+                values *= active
+                learner.apply_feedback_at(teacher_id, entries, values)
+                feedback[teacher_id] = values
+            next_states = next_state_of.take(moves)
+            step_rewards = reward_of.take(moves)
+            done = grid.terminal.take(next_states)
+            learner.apply_transition_at(entries, step_rewards, bootstrap_of.take(next_states),
+                                        cell_offsets + next_states, params.learning_rate * active)
+            episode_rewards += step_rewards * active
+            episode_steps += active
             if observer is not None:
                 report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,
                             step_rewards, next_states, done, step == max_moves - 1)
@@ -97,6 +119,8 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
             states = np.where(active, next_states, states)
             if not active.any():
                 break
+        rewards[:, episode] = episode_rewards
+        steps[:, episode] = episode_steps
         q_diff[:, episode] = q_difference(learner.acting_q(), q_star, grid)
         if observer is not None:
             for row, trial in enumerate(trial_ids):
@@ -104,6 +128,12 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
         if progress is not None:
             progress.update(1)
     return ConditionResult(condition_name, trial_ids, rewards, q_diff, steps)
+
+
+def by_step(uniforms):
+    """A (B, steps, 2) block as its two (steps, B) planes, contiguous per step."""
+    planes = np.ascontiguousarray(uniforms.transpose(2, 1, 0))
+    return planes[0], planes[1]
 
 
 def report_teacher_events(observer, trial_ids, schedule, models, episode):

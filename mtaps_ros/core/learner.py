@@ -144,7 +144,10 @@ class Learner:
 
     def policy(self, states):
         """pi over actions for each row's state: (B, A)."""
-        cells = self._cells(states)
+        return self.policy_at(self._cells(states))
+
+    def policy_at(self, cells):
+        """policy() of the flat cells b * S + s (the runner computes them once a step)."""
         q = self._by_cell(self.acting_q()).take(cells, axis=0)
         deltas = [self._by_cell(f).take(cells, axis=0) for f in self.feedback_tables()]
         return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
@@ -170,8 +173,12 @@ class Learner:
     def apply_feedback(self, teacher_id, states, actions, values):
         """F_n[s, a] += value on every row (0 = nothing): the update itself, for input valid by
         construction (the runner); nodes call feedback()."""
+        self.apply_feedback_at(teacher_id, self._entries(states, actions), values)
+
+    def apply_feedback_at(self, teacher_id, entries, values):
+        """apply_feedback() at the flat entries (b * S + s) * A + a."""
         slot = self.teachers[teacher_id]
-        entries, f = self._entries(states, actions), slot.f.reshape(-1)
+        f = slot.f.reshape(-1)
         f.put(entries, f.take(entries) + values)
         slot.feedback_count += values != 0
 
@@ -189,9 +196,12 @@ class Learner:
     def apply_transition(self, states, actions, rewards, next_states, done, weight):
         """Q[s,a] += lr * weight * (r + gamma (1 - done) max Q[s'] - Q[s,a]) on every row (weight 0: no
         change), in every present teacher's Q_n, or Q_g when none is present or Q is shared."""
-        bootstrap = self.params.gamma * ~done
-        step = self.params.learning_rate * weight
-        entries, next_cells = self._entries(states, actions), self._cells(next_states)
+        self.apply_transition_at(self._entries(states, actions), rewards, self.params.gamma * ~done,
+                                 self._cells(next_states), self.params.learning_rate * weight)
+
+    def apply_transition_at(self, entries, rewards, bootstrap, next_cells, step):
+        """apply_transition() at flat entries and next cells, with bootstrap = gamma * (1 - done) and
+        step = lr * weight already made (the runner takes them from per-state tables)."""
         tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
         for q in tables.values():
             flat = q.reshape(-1)

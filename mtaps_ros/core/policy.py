@@ -7,7 +7,9 @@ import numpy as np
 def boltzmann_weights(q, tau):
     """exp((Q - max Q) / tau): pi_R before normalising, shifted by the max so that it never overflows."""
     q = np.asarray(q, dtype=float)
-    return np.exp((q - q.max(axis=-1, keepdims=True)) / tau)
+    weights = q - q.max(axis=-1, keepdims=True)
+    weights /= tau
+    return np.exp(weights, out=weights)
 
 
 def boltzmann(q, tau):
@@ -39,16 +41,28 @@ def shaped_policy(q, deltas, tau, confidence):
     product = weights
     for delta in deltas:
         product = product * feedback_policy(delta, confidence)
-    product = np.where(product.sum(axis=-1, keepdims=True) > 0, product, weights)
+    total = product.sum(axis=-1, keepdims=True)
+    if total.min() > 0:  # the usual case: no fallback, so one sum serves
+        return product / total
+    product = np.where(total > 0, product, weights)
     return product / product.sum(axis=-1, keepdims=True)
+
+
+def exploration(theta, u_explore, u_pick, num_actions):
+    """(explores, uniform action): with probability theta the action is uniform. Elementwise, so the runner
+    draws a whole episode's at once."""
+    u_explore, u_pick = np.asarray(u_explore), np.asarray(u_pick)
+    return u_explore < theta, np.minimum((u_pick * num_actions).astype(np.int64), num_actions - 1)
+
+
+def greedy_pick(pi, u_pick):
+    """The first action whose cumulative pi exceeds u_pick."""
+    cumulative = np.cumsum(pi, axis=-1)
+    return np.minimum((cumulative <= np.asarray(u_pick)[..., None]).sum(axis=-1), pi.shape[-1] - 1)
 
 
 def choose_action(pi, theta, u_explore, u_pick):
     """With probability theta a uniform action, else the first whose cumulative pi exceeds u_pick."""
     pi = np.asarray(pi)
-    num_actions = pi.shape[-1]
-    u_explore, u_pick = np.asarray(u_explore), np.asarray(u_pick)
-    random_action = np.minimum((u_pick * num_actions).astype(np.int64), num_actions - 1)
-    cumulative = np.cumsum(pi, axis=-1)
-    greedy_pick = np.minimum((cumulative <= u_pick[..., None]).sum(axis=-1), num_actions - 1)
-    return np.where(u_explore < theta, random_action, greedy_pick)
+    explores, random_action = exploration(theta, u_explore, u_pick, pi.shape[-1])
+    return np.where(explores, random_action, greedy_pick(pi, u_pick))

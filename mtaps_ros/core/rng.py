@@ -20,28 +20,41 @@ def stream_key(stream):
 
 
 def _mix(z):
-    """SplitMix64's finaliser on a uint64 array (wrapping arithmetic)."""
-    z = (z ^ (z >> SHIFT_30)) * MIX_1
-    z = (z ^ (z >> SHIFT_27)) * MIX_2
-    return z ^ (z >> SHIFT_31)
+    """SplitMix64's finaliser on a fresh uint64 array, in place (wrapping arithmetic)."""
+    z ^= z >> SHIFT_30
+    z *= MIX_1
+    z ^= z >> SHIFT_27
+    z *= MIX_2
+    z ^= z >> SHIFT_31
+    return z
 
 
-def _keys(seed, trials, stream, episode):
-    """One key per trial: each part is folded into an already mixed key, so no two tuples collide by
-    arithmetic (seed ^ trial would)."""
-    keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
-    for part in (np.asarray(trials, dtype=np.uint64), stream_key(stream), int(episode)):
-        keys = _mix((keys ^ np.asarray(part, dtype=np.uint64)) + GOLDEN_GAMMA)
-    return keys
+def _fold(keys, part):
+    """An already mixed key with one more part folded in, so no two tuples collide by arithmetic (seed ^ trial
+    would)."""
+    return _mix((keys ^ np.asarray(part, dtype=np.uint64)) + GOLDEN_GAMMA)
+
+
+class UniformStream:
+    """The blocks of one (seed, trials, stream) for any episode. The per-trial keys and the counters are made
+    once, so the runner pays one fold and one mix per episode."""
+
+    def __init__(self, seed, trials, stream, shape):
+        self.shape = (len(trials),) + tuple(np.atleast_1d(shape))
+        keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
+        self.keys = _fold(_fold(keys, np.asarray(trials, dtype=np.uint64)), stream_key(stream))
+        self.counters = np.arange(1, int(np.prod(self.shape[1:])) + 1, dtype=np.uint64) * GOLDEN_GAMMA
+
+    def episode(self, episode):
+        """Uniforms in [0, 1) of shape (len(trials), *shape) for `episode`."""
+        bits = _mix(_fold(self.keys, int(episode))[:, None] + self.counters)
+        bits >>= SHIFT_11
+        return (bits.astype(np.float64) * TO_UNIT).reshape(self.shape)
 
 
 def batch_uniforms(seed, trials, stream, episode, shape):
     """Uniforms in [0, 1) of shape (len(trials), *shape); row b equals trial trials[b] drawn alone."""
-    shape = tuple(np.atleast_1d(shape))
-    count = int(np.prod(shape))
-    counters = np.arange(1, count + 1, dtype=np.uint64) * GOLDEN_GAMMA
-    bits = _mix(_keys(seed, trials, stream, episode)[:, None] + counters[None, :])
-    return ((bits >> SHIFT_11).astype(np.float64) * TO_UNIT).reshape((len(trials),) + shape)
+    return UniformStream(seed, trials, stream, shape).episode(episode)
 
 
 def episode_uniforms(seed, trial, stream, episode, shape):

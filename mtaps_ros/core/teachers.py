@@ -48,6 +48,7 @@ class TeacherModel:
         self.params, self.grid, self.gamma = params, grid, gamma
         self.good = self._good_table()
         self.positive_probability = params.accuracy * self.good + (1 - params.accuracy) * (1 - self.good)
+        self._positive_by_move = self.positive_probability.ravel()
 
     def _good_table(self):
         p, grid = self.params, self.grid
@@ -73,9 +74,17 @@ class TeacherModel:
 
         `uniforms[..., 0]` decides whether to give feedback, `uniforms[..., 1]` its sign."""
         uniforms = np.asarray(uniforms)
-        gives = uniforms[..., 0] < self.feedback_probability(episode)
+        gives = self.gives(episode, uniforms[..., 0])
         positive = uniforms[..., 1] < self.positive_probability[np.asarray(states), np.asarray(actions)]
         return np.where(gives, np.where(positive, 1, -1), 0).astype(np.int8)
+
+    def gives(self, episode, u_give):
+        """Whether feedback is given at all, elementwise (the runner decides a whole episode's at once)."""
+        return np.asarray(u_give) < self.feedback_probability(episode)
+
+    def approves(self, moves, u_sign):
+        """respond()'s sign as a bool, for moves = state * num_actions + action (the runner's flat index)."""
+        return u_sign < self._positive_by_move.take(moves)
 
     def describe(self):
         """The model as YAML (TeacherEvent.description); teacher_from_description() loads it back."""
