@@ -19,6 +19,8 @@ from mtaps_ros.core.teachers import TeacherModel
 LEARNER_STREAM = "learner"
 ARRIVE, LEAVE = "arrive", "leave"
 CONDITION_ORDER = ("dm_taps", "single", "naive")
+DRAW_STEPS = 8
+Q_DIFF_EPISODES = 20  # episodes' acting Q kept to measure at once (q_difference of a table is batch-independent)
 
 
 @dataclass
@@ -74,60 +76,77 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
     cell_offsets = np.arange(batch) * grid.num_states
     entry_offsets = cell_offsets * num_actions
     next_state_of, reward_of = grid.next_state.ravel(), grid.reward.ravel()
-    bootstrap_of = gamma * ~grid.terminal
-    learner_stream = UniformStream(seed, trial_ids, LEARNER_STREAM, (max_moves, 2))
-    teacher_streams = {teacher_id: UniformStream(seed, trial_ids, teacher_id, (max_moves, 2))
-                       for teacher_id in condition.teachers}
+    bootstrap_of, continues_of = gamma * ~grid.terminal, ~grid.terminal
+    start = grid.start
+    q_history = np.empty((min(episodes, Q_DIFF_EPISODES), batch, grid.num_states, num_actions))
+    streams = {stream: UniformStream(seed, trial_ids, stream, (max_moves, 2))
+               for stream in (LEARNER_STREAM, *condition.teachers)}
     for episode in range(episodes):
         learner.begin_episode(episode)
         if observer is not None:
             report_teacher_events(observer, trial_ids, schedule, models, episode)
         present = learner.present_teachers()
-        u_explore, u_pick = by_step(learner_stream.episode(episode))
-        explores, random_actions = exploration(params.theta, u_explore, u_pick, num_actions)
-        teacher_draws = {}  # teacher_id -> (+1 where feedback is given else 0, its negative, u_sign), by step
-        for teacher_id in present:
-            u_give, u_sign = by_step(teacher_streams[teacher_id].episode(episode))
-            given = models[teacher_id].gives(episode, u_give).astype(np.int8)
-            teacher_draws[teacher_id] = (given, -given, u_sign)
-        states = np.full(batch, grid.start, dtype=np.int64)
+        states = np.full(batch, start, dtype=np.int64)
         active = np.ones(batch, dtype=bool)
         episode_rewards = np.zeros(batch)
         episode_steps = np.zeros(batch, dtype=np.int64)
-        for step in range(max_moves):
+        draws = step_draws(streams, models, present, episode, max_moves, params.theta, num_actions)
+        for step, (explores, random_actions, u_pick, teacher_draws) in zip(range(max_moves), draws):
             pi = learner.policy_at(cell_offsets + states)
-            actions = np.where(explores[step], random_actions[step], greedy_pick(pi, u_pick[step]))
+            actions = np.where(explores, random_actions, greedy_pick(pi, u_pick))
             moves = states * num_actions + actions
             entries = entry_offsets + moves
             feedback = {}
-            for teacher_id, (positive, negative, u_sign) in teacher_draws.items():
-                values = np.where(models[teacher_id].approves(moves, u_sign[step]), positive[step], negative[step])
+            for teacher_id, positive, negative, u_sign in teacher_draws:
+                values = np.where(models[teacher_id].approves(moves, u_sign), positive, negative)
                 values *= active
                 learner.apply_feedback_at(teacher_id, entries, values)
                 feedback[teacher_id] = values
             next_states = next_state_of.take(moves)
             step_rewards = reward_of.take(moves)
-            done = grid.terminal.take(next_states)
             learner.apply_transition_at(entries, step_rewards, bootstrap_of.take(next_states),
                                         cell_offsets + next_states, params.learning_rate * active)
-            episode_rewards += step_rewards * active
+            np.add(episode_rewards, step_rewards, out=episode_rewards, where=active)
             episode_steps += active
             if observer is not None:
                 report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,
-                            step_rewards, next_states, done, step == max_moves - 1)
-            active &= ~done
+                            step_rewards, next_states, grid.terminal.take(next_states), step == max_moves - 1)
+            active &= continues_of.take(next_states)
             states = np.where(active, next_states, states)
             if not active.any():
                 break
         rewards[:, episode] = episode_rewards
         steps[:, episode] = episode_steps
-        q_diff[:, episode] = q_difference(learner.acting_q(), q_star, grid)
+        q_history[episode % len(q_history)] = learner.acting_q()
+        if episode % len(q_history) == len(q_history) - 1 or episode == episodes - 1:
+            first = episode - episode % len(q_history)
+            q_diff[:, first:episode + 1] = q_difference(q_history[:episode + 1 - first], q_star, grid).T
         if observer is not None:
             for row, trial in enumerate(trial_ids):
                 observer.learner_status(trial, episode, learner.status(row))
         if progress is not None:
             progress.update(1)
     return ConditionResult(condition_name, trial_ids, rewards, q_diff, steps)
+
+
+def step_draws(streams, models, present, episode, max_moves, theta, num_actions):
+    """Per step of `episode`: (explores, uniform action, u_pick, [(teacher_id, +1 where feedback is given else
+    0, its negative, u_sign)] of the present teachers), all (B,). Drawn DRAW_STEPS steps at a time: most
+    episodes end long before max_moves, and drawing every step was a tenth of the runner's time."""
+    keys = {stream: streams[stream].episode_keys(episode) for stream in (LEARNER_STREAM, *present)}
+    for start in range(0, max_moves, DRAW_STEPS):
+        stop = min(start + DRAW_STEPS, max_moves)
+        u_explore, u_pick = by_step(streams[LEARNER_STREAM].rows(keys[LEARNER_STREAM], start, stop))
+        explores, random_actions = exploration(theta, u_explore, u_pick, num_actions)
+        teachers = []
+        for teacher_id in present:
+            u_give, u_sign = by_step(streams[teacher_id].rows(keys[teacher_id], start, stop))
+            given = models[teacher_id].gives(episode, u_give).astype(np.int8)
+            teachers.append((teacher_id, given, -given, u_sign))
+        for row in range(stop - start):
+            yield (explores[row], random_actions[row], u_pick[row],
+                   [(teacher_id, gives[row], refuses[row], signs[row])
+                    for teacher_id, gives, refuses, signs in teachers])
 
 
 def by_step(uniforms):

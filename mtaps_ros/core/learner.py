@@ -206,7 +206,7 @@ class Learner:
         for q in tables.values():
             flat = q.reshape(-1)
             current = flat.take(entries)
-            target = rewards + bootstrap * self._by_cell(q).take(next_cells, axis=0).max(axis=-1)
+            target = rewards + bootstrap * np.maximum.reduce(self._by_cell(q).take(next_cells, axis=0), axis=-1)
             flat.put(entries, current + step * (target - current))
 
     # Tables are contiguous (B, S, A); one row's (s, a) is entry (b * S + s) * A + a of the flat view.

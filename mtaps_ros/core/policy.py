@@ -1,13 +1,14 @@
 """Policy Shaping (Griffith et al. 2013): the Q-policy, the feedback policy, their product, and the choice.
 
-Every function works on the last axis (actions) and broadcasts over any leading batch axes."""
+Every function works on the last axis (actions) and broadcasts over any leading batch axes. Reductions call
+the ufuncs' reduce/accumulate directly (what max/sum/cumsum call, minus the wrappers: the runner's hot path)."""
 import numpy as np
 
 
 def boltzmann_weights(q, tau):
     """exp((Q - max Q) / tau): pi_R before normalising, shifted by the max so that it never overflows."""
     q = np.asarray(q, dtype=float)
-    weights = q - q.max(axis=-1, keepdims=True)
+    weights = q - np.maximum.reduce(q, axis=-1, keepdims=True)
     weights /= tau
     return np.exp(weights, out=weights)
 
@@ -41,8 +42,8 @@ def shaped_policy(q, deltas, tau, confidence):
     product = weights
     for delta in deltas:
         product = product * feedback_policy(delta, confidence)
-    total = product.sum(axis=-1, keepdims=True)
-    if total.min() > 0:  # the usual case: no fallback, so one sum serves
+    total = np.add.reduce(product, axis=-1, keepdims=True)
+    if np.minimum.reduce(total, axis=None) > 0:  # the usual case: no fallback, so one sum serves
         return product / total
     product = np.where(total > 0, product, weights)
     return product / product.sum(axis=-1, keepdims=True)
@@ -57,8 +58,8 @@ def exploration(theta, u_explore, u_pick, num_actions):
 
 def greedy_pick(pi, u_pick):
     """The first action whose cumulative pi exceeds u_pick."""
-    cumulative = np.cumsum(pi, axis=-1)
-    return np.minimum((cumulative <= np.asarray(u_pick)[..., None]).sum(axis=-1), pi.shape[-1] - 1)
+    cumulative = np.add.accumulate(pi, axis=-1)
+    return np.minimum(np.add.reduce(cumulative <= np.asarray(u_pick)[..., None], axis=-1), pi.shape[-1] - 1)
 
 
 def choose_action(pi, theta, u_explore, u_pick):

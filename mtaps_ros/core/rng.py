@@ -37,19 +37,27 @@ def _fold(keys, part):
 
 class UniformStream:
     """The blocks of one (seed, trials, stream) for any episode. The per-trial keys and the counters are made
-    once, so the runner pays one fold and one mix per episode."""
+    once, and a block can be drawn a few rows at a time (the runner draws the steps an episode reaches)."""
 
     def __init__(self, seed, trials, stream, shape):
         self.shape = (len(trials),) + tuple(np.atleast_1d(shape))
+        self.row_size = int(np.prod(self.shape[2:]))
         keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
         self.keys = _fold(_fold(keys, np.asarray(trials, dtype=np.uint64)), stream_key(stream))
-        self.counters = np.arange(1, int(np.prod(self.shape[1:])) + 1, dtype=np.uint64) * GOLDEN_GAMMA
+        self.counters = np.arange(1, self.shape[1] * self.row_size + 1, dtype=np.uint64) * GOLDEN_GAMMA
+
+    def episode_keys(self, episode):
+        return _fold(self.keys, int(episode))
+
+    def rows(self, episode_keys, start, stop):
+        """Rows [start, stop) of the first axis of `shape` of the episode's block: (len(trials), stop - start, ...)."""
+        bits = _mix(episode_keys[:, None] + self.counters[start * self.row_size:stop * self.row_size])
+        bits >>= SHIFT_11
+        return (bits.astype(np.float64) * TO_UNIT).reshape((self.shape[0], stop - start) + self.shape[2:])
 
     def episode(self, episode):
         """Uniforms in [0, 1) of shape (len(trials), *shape) for `episode`."""
-        bits = _mix(_fold(self.keys, int(episode))[:, None] + self.counters)
-        bits >>= SHIFT_11
-        return (bits.astype(np.float64) * TO_UNIT).reshape(self.shape)
+        return self.rows(self.episode_keys(episode), 0, self.shape[1])
 
 
 def batch_uniforms(seed, trials, stream, episode, shape):
