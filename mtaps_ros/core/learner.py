@@ -62,6 +62,7 @@ class Learner:
         self.merged_weights = []  # one (B,) array per merge
         self.rejected = {"feedback": 0, "transitions": 0, "events": 0}
         self._cell_offsets = np.arange(batch) * num_states
+        self._refresh_views()
 
     # --- teacher events -------------------------------------------------------------------------------
     def arrive(self, teacher_id, episode, leave_episode=-1):
@@ -110,12 +111,14 @@ class Learner:
             q = self.q_global if p.q_init == "shared" else self.q_global.copy()
             f = np.zeros_like(self.f_global) if p.f_init == "fresh" else self.f_global.copy()
         self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f)
+        self._refresh_views()
 
     def _apply_leave(self, teacher_id):
         slot = self.teachers.pop(teacher_id, None)
         if slot is None:
             self.rejected["events"] += 1
             return
+        self._refresh_views()
         if self.params.algorithm == "plain":
             return
         weight = agreement_weight(slot.f, slot.q)
@@ -148,9 +151,17 @@ class Learner:
 
     def policy_at(self, cells):
         """policy() of the flat cells b * S + s (the runner computes them once a step)."""
-        q = self._by_cell(self.acting_q()).take(cells, axis=0)
-        deltas = [self._by_cell(f).take(cells, axis=0) for f in self.feedback_tables()]
+        q = self._acting_by_cell.take(cells, axis=0)
+        deltas = [f.take(cells, axis=0) for f in self._feedback_by_cell]
         return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
+
+    def _refresh_views(self):
+        """The (B * S, A) and flat views the per-step calls index, remade whenever a teacher arrives or leaves
+        (the tables themselves are only ever updated in place)."""
+        self._acting_by_cell = self._by_cell(self.acting_q())
+        self._feedback_by_cell = [self._by_cell(f) for f in self.feedback_tables()]
+        updated = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
+        self._updated_q = [(q.reshape(-1), self._by_cell(q)) for q in updated.values()]
 
     def act(self, states, uniforms):
         """Actions (B,) from the shaped policy with this step's uniforms (B, 2): (u_explore, u_pick)."""
@@ -202,11 +213,9 @@ class Learner:
     def apply_transition_at(self, entries, rewards, bootstrap, next_cells, step):
         """apply_transition() at flat entries and next cells, with bootstrap = gamma * (1 - done) and
         step = lr * weight already made (the runner takes them from per-state tables)."""
-        tables = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
-        for q in tables.values():
-            flat = q.reshape(-1)
+        for flat, by_cell in self._updated_q:
             current = flat.take(entries)
-            target = rewards + bootstrap * np.maximum.reduce(self._by_cell(q).take(next_cells, axis=0), axis=-1)
+            target = rewards + bootstrap * np.maximum.reduce(by_cell.take(next_cells, axis=0), axis=-1)
             flat.put(entries, current + step * (target - current))
 
     # Tables are contiguous (B, S, A); one row's (s, a) is entry (b * S + s) * A + a of the flat view.
