@@ -70,14 +70,16 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
     rewards = np.zeros((batch, episodes))
     q_diff = np.zeros((batch, episodes))
     steps = np.zeros((batch, episodes), dtype=np.int64)
-    # Flat indices: a move is s * A + a on the grid's and teachers' tables, an entry (b * S + s) * A + a
-    # on the learner's; every per-state lookup is one take.
+    # The loop works on the learner's flat indices: cell b * S + s, entry (b * S + s) * A + a. The grid's
+    # and teachers' tables are tiled over the batch to be indexed the same way, one take per lookup.
     num_actions, params = grid.num_actions, condition.learner
     cell_offsets = np.arange(batch) * grid.num_states
-    entry_offsets = cell_offsets * num_actions
-    next_state_of, reward_of = grid.next_state.ravel(), grid.reward.ravel()
-    bootstrap_of, continues_of = gamma * ~grid.terminal, ~grid.terminal
-    start = grid.start
+    next_cell_of = np.add.outer(cell_offsets, grid.next_state.ravel()).ravel()
+    reward_of = np.tile(grid.reward.ravel(), batch)
+    bootstrap_of, continues_of = np.tile(gamma * ~grid.terminal, batch), np.tile(~grid.terminal, batch)
+    positive_of = {teacher_id: np.tile(model.positive_probability.ravel(), batch)
+                   for teacher_id, model in models.items()}
+    start_cells = cell_offsets + grid.start
     q_history = np.empty((min(episodes, Q_DIFF_EPISODES), batch, grid.num_states, num_actions))
     streams = {stream: UniformStream(seed, trial_ids, stream, (max_moves, 2))
                for stream in (LEARNER_STREAM, *condition.teachers)}
@@ -86,33 +88,32 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
         if observer is not None:
             report_teacher_events(observer, trial_ids, schedule, models, episode)
         present = learner.present_teachers()
-        states = np.full(batch, start, dtype=np.int64)
+        cells = start_cells
         active = np.ones(batch, dtype=bool)
         episode_rewards = np.zeros(batch)
         episode_steps = np.zeros(batch, dtype=np.int64)
         draws = step_draws(streams, models, present, episode, max_moves, params.theta, num_actions)
         for step, (explores, random_actions, u_pick, teacher_draws) in zip(range(max_moves), draws):
-            pi = learner.policy_at(cell_offsets + states)
-            actions = np.where(explores, random_actions, greedy_pick(pi, u_pick))
-            moves = states * num_actions + actions
-            entries = entry_offsets + moves
+            actions = np.where(explores, random_actions, greedy_pick(learner.policy_at(cells), u_pick))
+            entries = cells * num_actions + actions
             feedback = {}
             for teacher_id, positive, negative, u_sign in teacher_draws:
-                values = np.where(models[teacher_id].approves(moves, u_sign), positive, negative)
+                values = np.where(u_sign < positive_of[teacher_id].take(entries), positive, negative)
                 values *= active
                 learner.apply_feedback_at(teacher_id, entries, values)
                 feedback[teacher_id] = values
-            next_states = next_state_of.take(moves)
-            step_rewards = reward_of.take(moves)
-            learner.apply_transition_at(entries, step_rewards, bootstrap_of.take(next_states),
-                                        cell_offsets + next_states, params.learning_rate * active)
+            next_cells = next_cell_of.take(entries)
+            step_rewards = reward_of.take(entries)
+            learner.apply_transition_at(entries, step_rewards, bootstrap_of.take(next_cells), next_cells,
+                                        params.learning_rate * active)
             np.add(episode_rewards, step_rewards, out=episode_rewards, where=active)
             episode_steps += active
             if observer is not None:
+                states, next_states = cells - cell_offsets, next_cells - cell_offsets
                 report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,
                             step_rewards, next_states, grid.terminal.take(next_states), step == max_moves - 1)
-            active &= continues_of.take(next_states)
-            states = np.where(active, next_states, states)
+            active &= continues_of.take(next_cells)
+            cells = np.where(active, next_cells, cells)
             if not active.any():
                 break
         rewards[:, episode] = episode_rewards

@@ -48,7 +48,6 @@ class TeacherModel:
         self.params, self.grid, self.gamma = params, grid, gamma
         self.good = self._good_table()
         self.positive_probability = params.accuracy * self.good + (1 - params.accuracy) * (1 - self.good)
-        self._positive_by_move = self.positive_probability.ravel()
 
     def _good_table(self):
         p, grid = self.params, self.grid
@@ -81,10 +80,6 @@ class TeacherModel:
     def gives(self, episode, u_give):
         """Whether feedback is given at all, elementwise (the runner decides a whole episode's at once)."""
         return np.asarray(u_give) < self.feedback_probability(episode)
-
-    def approves(self, moves, u_sign):
-        """respond()'s sign as a bool, for moves = state * num_actions + action (the runner's flat index)."""
-        return u_sign < self._positive_by_move.take(moves)
 
     def describe(self):
         """The model as YAML (TeacherEvent.description); teacher_from_description() loads it back."""
