@@ -13,7 +13,7 @@ from mtaps_ros.core.config import scaled_schedule
 from mtaps_ros.core.gridworld import q_difference, true_q
 from mtaps_ros.core.learner import Learner
 from mtaps_ros.core.policy import exploration, greedy_pick
-from mtaps_ros.core.rng import UniformStream
+from mtaps_ros.core.rng import UniformStreams
 from mtaps_ros.core.teachers import TeacherModel
 
 LEARNER_STREAM = "learner"
@@ -81,8 +81,7 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
                    for teacher_id, model in models.items()}
     start_cells = cell_offsets + grid.start
     q_history = np.empty((min(episodes, Q_DIFF_EPISODES), batch, grid.num_states, num_actions))
-    streams = {stream: UniformStream(seed, trial_ids, stream, (max_moves, 2))
-               for stream in (LEARNER_STREAM, *condition.teachers)}
+    streams = UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2))
     for episode in range(episodes):
         learner.begin_episode(episode)
         if observer is not None:
@@ -134,14 +133,15 @@ def step_draws(streams, models, present, episode, max_moves, theta, num_actions)
     """Per step of `episode`: (explores, uniform action, u_pick, [(teacher_id, +1 where feedback is given else
     0, its negative, u_sign)] of the present teachers), all (B,). Drawn DRAW_STEPS steps at a time: most
     episodes end long before max_moves, and drawing every step was a tenth of the runner's time."""
-    keys = {stream: streams[stream].episode_keys(episode) for stream in (LEARNER_STREAM, *present)}
+    keys = streams.episode_keys(episode)
     for start in range(0, max_moves, DRAW_STEPS):
         stop = min(start + DRAW_STEPS, max_moves)
-        u_explore, u_pick = by_step(streams[LEARNER_STREAM].rows(keys[LEARNER_STREAM], start, stop))
+        planes = dict(zip(streams.names, by_step(streams.rows(keys, start, stop))))
+        u_explore, u_pick = planes[LEARNER_STREAM]
         explores, random_actions = exploration(theta, u_explore, u_pick, num_actions)
         teachers = []
         for teacher_id in present:
-            u_give, u_sign = by_step(streams[teacher_id].rows(keys[teacher_id], start, stop))
+            u_give, u_sign = planes[teacher_id]
             given = models[teacher_id].gives(episode, u_give).astype(np.int8)
             teachers.append((teacher_id, given, -given, u_sign))
         for row in range(stop - start):
@@ -151,9 +151,8 @@ def step_draws(streams, models, present, episode, max_moves, theta, num_actions)
 
 
 def by_step(uniforms):
-    """A (B, steps, 2) block as its two (steps, B) planes, contiguous per step."""
-    planes = np.ascontiguousarray(uniforms.transpose(2, 1, 0))
-    return planes[0], planes[1]
+    """Streams' (B, steps, 2) blocks as each stream's two (steps, B) planes, contiguous per step."""
+    return np.ascontiguousarray(uniforms.transpose(0, 3, 2, 1))
 
 
 def report_teacher_events(observer, trial_ids, schedule, models, episode):

@@ -35,34 +35,38 @@ def _fold(keys, part):
     return _mix((keys ^ np.asarray(part, dtype=np.uint64)) + GOLDEN_GAMMA)
 
 
-class UniformStream:
-    """The blocks of one (seed, trials, stream) for any episode. The per-trial keys and the counters are made
-    once, and a block can be drawn a few rows at a time (the runner draws the steps an episode reaches)."""
+class UniformStreams:
+    """The blocks of (seed, trials, stream) for several streams and any episode, drawn by one set of
+    vectorised operations. The per-trial keys and the counters are made once, and a block can be drawn a few
+    rows at a time (the runner draws the steps an episode reaches)."""
 
-    def __init__(self, seed, trials, stream, shape):
-        self.shape = (len(trials),) + tuple(np.atleast_1d(shape))
-        self.row_size = int(np.prod(self.shape[2:]))
+    def __init__(self, seed, trials, streams, shape):
+        self.names = tuple(streams)
+        self.shape = (len(self.names), len(trials)) + tuple(np.atleast_1d(shape))
+        self.row_size = int(np.prod(self.shape[3:]))
         keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
-        self.keys = _fold(_fold(keys, np.asarray(trials, dtype=np.uint64)), stream_key(stream))
-        self.counters = np.arange(1, self.shape[1] * self.row_size + 1, dtype=np.uint64) * GOLDEN_GAMMA
+        keys = _fold(keys, np.asarray(trials, dtype=np.uint64))
+        self.keys = _fold(keys[None, :], np.array([[stream_key(stream)] for stream in self.names], dtype=np.uint64))
+        self.counters = np.arange(1, self.shape[2] * self.row_size + 1, dtype=np.uint64) * GOLDEN_GAMMA
 
     def episode_keys(self, episode):
         return _fold(self.keys, int(episode))
 
     def rows(self, episode_keys, start, stop):
-        """Rows [start, stop) of the first axis of `shape` of the episode's block: (len(trials), stop - start, ...)."""
-        bits = _mix(episode_keys[:, None] + self.counters[start * self.row_size:stop * self.row_size])
+        """Rows [start, stop) of the first axis of `shape` of the episode's blocks:
+        (len(streams), len(trials), stop - start, ...)."""
+        bits = _mix(episode_keys[..., None] + self.counters[start * self.row_size:stop * self.row_size])
         bits >>= SHIFT_11
-        return (bits.astype(np.float64) * TO_UNIT).reshape((self.shape[0], stop - start) + self.shape[2:])
+        return (bits.astype(np.float64) * TO_UNIT).reshape(self.shape[:2] + (stop - start,) + self.shape[3:])
 
     def episode(self, episode):
-        """Uniforms in [0, 1) of shape (len(trials), *shape) for `episode`."""
-        return self.rows(self.episode_keys(episode), 0, self.shape[1])
+        """Uniforms in [0, 1) of shape (len(streams), len(trials), *shape) for `episode`."""
+        return self.rows(self.episode_keys(episode), 0, self.shape[2])
 
 
 def batch_uniforms(seed, trials, stream, episode, shape):
     """Uniforms in [0, 1) of shape (len(trials), *shape); row b equals trial trials[b] drawn alone."""
-    return UniformStream(seed, trials, stream, shape).episode(episode)
+    return UniformStreams(seed, trials, [stream], shape).episode(episode)[0]
 
 
 def episode_uniforms(seed, trial, stream, episode, shape):
