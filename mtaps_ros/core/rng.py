@@ -20,19 +20,31 @@ def stream_key(stream):
 
 
 def _mix(z):
-    """SplitMix64's finaliser on a fresh uint64 array, in place (wrapping arithmetic)."""
-    z ^= z >> SHIFT_30
-    z *= MIX_1
-    z ^= z >> SHIFT_27
-    z *= MIX_2
-    z ^= z >> SHIFT_31
-    return z
+    """SplitMix64's finaliser on a uint64 array (wrapping arithmetic)."""
+    z = (z ^ (z >> SHIFT_30)) * MIX_1
+    z = (z ^ (z >> SHIFT_27)) * MIX_2
+    return z ^ (z >> SHIFT_31)
 
 
 def _fold(keys, part):
     """An already mixed key with one more part folded in, so no two tuples collide by arithmetic (seed ^ trial
     would)."""
     return _mix((keys ^ np.asarray(part, dtype=np.uint64)) + GOLDEN_GAMMA)
+
+
+def _trial_keys(seed, trials):
+    keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
+    return _fold(keys, np.asarray(trials, dtype=np.uint64))
+
+
+def _uniforms(keys, counters, shape):
+    """Value i of each key: mix(key + counter_i) as a uniform in [0, 1) (its top 53 bits)."""
+    bits = _mix(keys[..., None] + counters)
+    return ((bits >> SHIFT_11).astype(np.float64) * TO_UNIT).reshape(shape)
+
+
+def _counters(count):
+    return np.arange(1, count + 1, dtype=np.uint64) * GOLDEN_GAMMA
 
 
 class UniformStreams:
@@ -44,10 +56,9 @@ class UniformStreams:
         self.names = tuple(streams)
         self.shape = (len(self.names), len(trials)) + tuple(np.atleast_1d(shape))
         self.row_size = int(np.prod(self.shape[3:]))
-        keys = _mix(np.full(len(trials), int(seed) & 0xFFFFFFFFFFFFFFFF, dtype=np.uint64) + GOLDEN_GAMMA)
-        keys = _fold(keys, np.asarray(trials, dtype=np.uint64))
-        self.keys = _fold(keys[None, :], np.array([[stream_key(stream)] for stream in self.names], dtype=np.uint64))
-        self.counters = np.arange(1, self.shape[2] * self.row_size + 1, dtype=np.uint64) * GOLDEN_GAMMA
+        stream_keys = np.array([[stream_key(stream)] for stream in self.names], dtype=np.uint64)
+        self.keys = _fold(_trial_keys(seed, trials)[None, :], stream_keys)
+        self.counters = _counters(self.shape[2] * self.row_size)
 
     def episode_keys(self, episode):
         return _fold(self.keys, int(episode))
@@ -55,18 +66,15 @@ class UniformStreams:
     def rows(self, episode_keys, start, stop):
         """Rows [start, stop) of the first axis of `shape` of the episode's blocks:
         (len(streams), len(trials), stop - start, ...)."""
-        bits = _mix(episode_keys[..., None] + self.counters[start * self.row_size:stop * self.row_size])
-        bits >>= SHIFT_11
-        return (bits.astype(np.float64) * TO_UNIT).reshape(self.shape[:2] + (stop - start,) + self.shape[3:])
-
-    def episode(self, episode):
-        """Uniforms in [0, 1) of shape (len(streams), len(trials), *shape) for `episode`."""
-        return self.rows(self.episode_keys(episode), 0, self.shape[2])
+        counters = self.counters[start * self.row_size:stop * self.row_size]
+        return _uniforms(episode_keys, counters, self.shape[:2] + (stop - start,) + self.shape[3:])
 
 
 def batch_uniforms(seed, trials, stream, episode, shape):
     """Uniforms in [0, 1) of shape (len(trials), *shape); row b equals trial trials[b] drawn alone."""
-    return UniformStreams(seed, trials, [stream], shape).episode(episode)[0]
+    shape = tuple(np.atleast_1d(shape))
+    keys = _fold(_fold(_trial_keys(seed, trials), stream_key(stream)), int(episode))
+    return _uniforms(keys, _counters(int(np.prod(shape))), (len(trials),) + shape)
 
 
 def episode_uniforms(seed, trial, stream, episode, shape):
