@@ -96,8 +96,8 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
             actions = np.where(explores, random_actions, greedy_pick(learner.policy_at(cells), u_pick))
             entries = cells * num_actions + actions
             feedback = {}
-            for teacher_id, positive, negative, u_sign in teacher_draws:
-                values = np.where(u_sign < positive_of[teacher_id].take(entries), positive, negative)
+            for teacher_id, plus, minus, u_sign in teacher_draws:
+                values = np.where(u_sign < positive_of[teacher_id].take(entries), plus, minus)
                 values *= active
                 learner.apply_feedback_at(teacher_id, entries, values)
                 feedback[teacher_id] = values
@@ -146,8 +146,7 @@ def step_draws(streams, models, present, episode, max_moves, theta, num_actions)
             teachers.append((teacher_id, given, -given, u_sign))
         for row in range(stop - start):
             yield (explores[row], random_actions[row], u_pick[row],
-                   [(teacher_id, gives[row], refuses[row], signs[row])
-                    for teacher_id, gives, refuses, signs in teachers])
+                   [(teacher_id, plus[row], minus[row], signs[row]) for teacher_id, plus, minus, signs in teachers])
 
 
 def by_step(uniforms):
