@@ -1,4 +1,5 @@
 """A session that is itself stopped (Ctrl-C or SIGTERM) still stops every node it started, by pid."""
+import os
 import signal
 import subprocess
 import time
@@ -42,4 +43,7 @@ def test_stopped_session_stops_its_nodes(tmp_path, ros_env, sig):
         if session.poll() is None:
             session.kill()
         for pid in processes_naming(str(config)):
-            subprocess.run(["kill", "-9", str(pid)])
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
