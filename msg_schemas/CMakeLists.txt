@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Action.msg"
   "msg/EnvInfo.msg"
+  "msg/EnvState.msg"
   "msg/Feedback.msg"
   "msg/LearnerStatus.msg"
   "msg/TeacherEvent.msg"
