@@ -37,6 +37,7 @@ test: setup
 	$(PY) -m pytest test -q
 
 bench: setup
+	$(PY) bench/rng.py
 	$(PY) bench/experiment.py
 	$(PY) bench/bag_io.py
 	$(PY) bench/nodes_session.py

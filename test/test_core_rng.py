@@ -29,3 +29,10 @@ def test_uniforms_are_uniform_and_uncorrelated():
     assert chi2 < 50  # 19 degrees of freedom: p < 1e-4 above 45
     assert abs(np.corrcoef(values[:, :-1].ravel(), values[:, 1:].ravel())[0, 1]) < 0.01
     assert abs(np.corrcoef(values[:-1].ravel(), values[1:].ravel())[0, 1]) < 0.01
+
+
+def test_episode_blocks_equal_episode_uniforms_bit_for_bit_in_any_order():
+    from mtaps_ros.core.rng import EpisodeBlocks
+    blocks = EpisodeBlocks(7, 3, "biased_left", (40, 2), ahead=8)
+    for episode in (0, 1, 7, 8, 30, 2, 9999, 5):
+        np.testing.assert_array_equal(blocks.block(episode), episode_uniforms(7, 3, "biased_left", episode, (40, 2)))

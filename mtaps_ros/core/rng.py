@@ -70,6 +70,30 @@ class UniformStreams:
         return _uniforms(episode_keys, counters, self.shape[:2] + (stop - start,) + self.shape[3:])
 
 
+class EpisodeBlocks:
+    """The blocks of one (seed, trial, stream), episode after episode, drawn `ahead` episodes per call.
+
+    A live node needs one block an episode, and one call's fixed cost (tens of numpy operations on a few
+    values) dwarfs the block itself; drawn 64 episodes at once, a block costs a fraction of that
+    (bench/rng.py). Every block equals episode_uniforms() of its episode, bit for bit."""
+
+    def __init__(self, seed: int, trial: int, stream: str, shape, ahead: int = 64):
+        self.shape = tuple(np.atleast_1d(shape))
+        self.ahead = int(ahead)
+        self.stream_key = _fold(_trial_keys(seed, [trial]), stream_key(stream))
+        self.counters = _counters(int(np.prod(self.shape)))
+        self.first, self.blocks = None, None
+
+    def block(self, episode: int) -> np.ndarray:
+        """episode_uniforms(seed, trial, stream, episode, shape)."""
+        episode = int(episode)
+        if self.first is None or not self.first <= episode < self.first + self.ahead:
+            self.first = episode
+            episodes = np.arange(episode, episode + self.ahead, dtype=np.uint64)
+            self.blocks = _uniforms(_fold(self.stream_key, episodes), self.counters, (self.ahead,) + self.shape)
+        return self.blocks[episode - self.first]
+
+
 def batch_uniforms(seed, trials, stream, episode, shape):
     """Uniforms in [0, 1) of shape (len(trials), *shape); row b equals trial trials[b] drawn alone."""
     shape = tuple(np.atleast_1d(shape))
