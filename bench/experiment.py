@@ -1,7 +1,7 @@
 """Benchmark of the headless runner: env-steps/s of the batched runner (all trials of a condition at once)
 against two per-step, per-trial loops of the same algorithm, measured in the same run on the same random
-blocks (so they play the same episodes, which is checked): the same core code stepped one trial at a
-time (a batch of one, as the live learner runs; its ratio is printed last) and a hand-written scalar
+blocks (so they play the same episodes, which is checked): the same runner given one trial at a time
+(its ratio is printed last; this is the runner's code, not the live nodes') and a hand-written scalar
 Python loop. Also the wall time of the full Figure 2 reproduction (three panels, 40 trials).
 
 Usage: .venv/bin/python bench/experiment.py [--config FILE] [--reference-trials N] [--skip-panels]"""
@@ -216,9 +216,9 @@ def main(argv=None):
     print(f"runner (batched over trials):       {rates['runner']:10,.0f} env-steps/s")
     print(f"{f'runner with {args.wide_trials} trials:':36}{wide:10,.0f} env-steps/s")
     print(f"scalar Python loop, per trial:      {rates['scalar']:10,.0f} env-steps/s")
-    print(f"batch-of-one loop (live learner):   {rates['batch_of_one']:10,.0f} env-steps/s")
+    print(f"runner, one trial at a time:       {rates['batch_of_one']:10,.0f} env-steps/s")
     print(f"ratio runner/scalar loop: {rates['runner'] / rates['scalar']:.1f}x")
-    print(f"ratio runner/batch-of-one loop: {rates['runner'] / rates['batch_of_one']:.1f}x")
+    print(f"ratio runner/runner one trial at a time: {rates['runner'] / rates['batch_of_one']:.1f}x")
     return 0
 
 
