@@ -89,15 +89,15 @@ def shm_group(path):
     return name
 
 
-def held_inodes():
-    """Inodes that some live process holds a lock on (/proc/locks: `N: FLOCK ADVISORY WRITE PID MAJ:MIN:INODE
-    START END`, waiters marked `->`)."""
-    inodes = set()
+def held_inodes_by_pid():
+    """{pid: inodes it holds a lock on}, from /proc/locks (`N: FLOCK ADVISORY WRITE PID MAJ:MIN:INODE START END`,
+    waiters marked `->`)."""
+    held = {}
     for line in Path("/proc/locks").read_text().splitlines():
         fields = line.replace("->", "").split()
-        if len(fields) >= 6 and fields[5].count(":") == 2:
-            inodes.add(int(fields[5].rsplit(":", 1)[1]))
-    return inodes
+        if len(fields) >= 6 and fields[5].count(":") == 2 and fields[4].isdigit():
+            held.setdefault(int(fields[4]), set()).add(int(fields[5].rsplit(":", 1)[1]))
+    return held
 
 
 def shm_groups_in_use():
@@ -111,7 +111,7 @@ def shm_groups_in_use():
                           if "/dev/shm/" in line)
         except OSError:
             continue
-    locked = held_inodes()
+    locked = set().union(*held_inodes_by_pid().values())
     for path in fastdds_shm_files():
         try:
             if path.stat().st_ino in locked:
@@ -121,13 +121,21 @@ def shm_groups_in_use():
     return in_use
 
 
+# A participant creates a file, then maps or locks it: a younger file may be one being set up by another run.
+SHM_SETUP_S = 1.0
+
+
 def remove_dead_shm_files(before):
     """Remove the Fast DDS shm files created since `before` whose group no live process uses (what processes
     killed by a signal leave behind)."""
     in_use = shm_groups_in_use()
+    settled = time.time() - SHM_SETUP_S
     for leftover in fastdds_shm_files() - before:
-        if shm_group(leftover) not in in_use:
-            leftover.unlink(missing_ok=True)
+        try:
+            if shm_group(leftover) not in in_use and leftover.stat().st_ctime < settled:
+                leftover.unlink()
+        except OSError:
+            continue
 
 
 @pytest.fixture
