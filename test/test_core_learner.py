@@ -8,7 +8,8 @@ import pytest
 
 from mtaps_ros.core.config import config_dir, load_config
 from mtaps_ros.core.experiment import run_condition
-from mtaps_ros.core.learner import Learner, LearnerParams, agreement_weight, minmax_merge
+from mtaps_ros.core.learner import (Learner, LearnerParams, agreement_weight, experienced_values, experienced_weight,
+                                    minmax_merge)
 
 ROOT = Path(__file__).resolve().parent.parent
 DM_TAPS = LearnerParams(algorithm="dm_taps", learning_rate=0.5, gamma=0.9)
@@ -38,8 +39,62 @@ def test_agreement_weight_against_hand_computation():
     np.testing.assert_allclose(agreement_weight(np.zeros_like(f), q), [0.0])
 
 
+def test_experienced_values_are_value_iteration_over_the_tried_transitions_alone():
+    # states 0, 1, 2 (2 is a goal, never left); (0, 0) -> 1, (0, 1) -> 0 (a wall), (1, 0) -> 2 done; (1, 1) untried
+    next_cells = np.array([[[1, 0], [2, -1], [-1, -1]]])
+    rewards = np.array([[[-0.5, -0.5], [1.0, 0.0], [0.0, 0.0]]])
+    bootstrap = np.array([[[0.9, 0.9], [0.0, 0.0], [0.0, 0.0]]])
+    q = experienced_values(next_cells, rewards, bootstrap)
+    # Q(1,0) = 1; Q(0,0) = -.5 + .9 * 1 = .4; Q(0,1) = -.5 + .9 * max(.4, Q(0,1)) = -.14; untried: -inf, not 0
+    np.testing.assert_allclose(q[0, :2], [[0.4, -0.14], [1.0, -np.inf]])
+    assert np.isneginf(q[0, 2]).all()
+
+
+def test_experienced_weight_judges_only_states_with_known_unequal_values():
+    q = np.array([[[0.4, -0.14, -np.inf], [1.0, -np.inf, -np.inf], [-2.0, -2.0, -np.inf]]])
+    f = np.array([[[2.0, 1.0, 0.0], [5.0, 0.0, 0.0], [3.0, -3.0, 0.0]]])
+    # state 0: +2 on the best (agrees), +1 on a worse one (disagrees); states 1 (one known action) and
+    # 2 (equal values) are not judged
+    np.testing.assert_allclose(experienced_weight(f, q), [(2 - 1) / 3])
+    np.testing.assert_allclose(experienced_weight(np.zeros_like(f), q), [0.0])
+
+
+def test_experienced_weight_keeps_a_good_teacher_that_the_advantage_formula_drops():
+    # a 5-move corridor 0 -> 1 -> ... -> goal 5 (action 1), a wall bump at 0 (action 0); actions 2, 3 untried
+    rewards = {(state, 1): (-0.5, state + 1, False) for state in range(4)}
+    rewards.update({(4, 1): (1.0, 5, True), (0, 0): (-0.5, 0, False)})
+    weights = {}
+    for weight in ("experienced", "advantage"):
+        learner = Learner(6, 4, replace(DM_TAPS, weight=weight))
+        learner.arrive("good", 0, leave_episode=1)
+        learner.begin_episode(0)
+        for _ in range(6):
+            for (state, action), (reward, next_state, done) in rewards.items():
+                learner.feedback("good", [state], [action], [1 if action == 1 else -1])
+                learner.learn([state], [action], [reward], [next_state], [done])
+        learner.begin_episode(1)
+        weights[weight] = learner.merged_weights[0][0]
+    assert weights["experienced"] == 1.0
+    assert weights["advantage"] <= 0  # the approved moves sank below the untried ones at Q = 0
+
+
+def test_first_merge_copy_takes_the_first_teachers_tables_in_unweighted():
+    learner = Learner(1, 4, replace(DM_TAPS, weight="advantage", first_merge="copy"))
+    learner.arrive("a", 0, leave_episode=1)
+    learner.arrive("b", 1, leave_episode=2)
+    learner.begin_episode(0)
+    learner.teachers["a"].q[0, 0] = [1.0, 0.0, 0.0, -3.0]
+    learner.teachers["a"].f[0, 0] = [-2.0, 0.0, 0.0, 0.0]  # w = -1, copied in all the same
+    learner.begin_episode(1)
+    np.testing.assert_array_equal(learner.f_global[0, 0], [-2.0, 0.0, 0.0, 0.0])
+    learner.teachers["b"].f[0, 0] = [-1.0, 0.0, 0.0, 0.0]  # the second teacher: weighted, w = -1, ignored
+    learner.begin_episode(2)
+    np.testing.assert_array_equal(learner.f_global[0, 0], [-2.0, 0.0, 0.0, 0.0])
+    assert [w[0] for w in learner.merged_weights] == [-1.0, -1.0]
+
+
 def test_departure_merges_with_algorithm_3_weighted_by_w():
-    learner = Learner(1, 4, replace(DM_TAPS, update_f="weighted"), batch=2)
+    learner = Learner(1, 4, replace(DM_TAPS, update_f="weighted", weight="advantage"), batch=2)
     learner.f_global[:] = 1.0
     learner.arrive("a", 0)
     learner.begin_episode(0)

@@ -23,6 +23,8 @@ class LearnerParams:
     f_init: str = "fresh"  # fresh | global
     update_q: str = "identity"  # identity | minmax
     update_f: str = "weighted"  # identity | weighted
+    weight: str = "experienced"  # experienced | advantage: how w_n is measured
+    first_merge: str = "weighted"  # weighted | copy (Alg. 1 as written: the first departing teacher's tables)
 
 
 def minmax_merge(q_global, q_teacher):
@@ -31,12 +33,57 @@ def minmax_merge(q_global, q_teacher):
     return np.where(both_negative, np.minimum(q_global, q_teacher), np.maximum(q_global, q_teacher))
 
 
+VALUE_TOLERANCE = 1e-9  # experienced values this close to a state's best count as equally good
+
+
 def agreement_weight(f_teacher, q_teacher):
-    """w_n = sum(F_n * sign(A_n)) / sum(|F_n|), A_n = Q_n - mean_a Q_n; 0 without feedback. Per batch row."""
+    """w_n = sum(F_n * sign(A_n)) / sum(|F_n|), A_n = Q_n - mean_a Q_n; 0 without feedback. Per batch row.
+
+    `weight: advantage`. With Q starting at 0 and a cost on every move, the actions a learner took sink
+    below the untried ones, so this also rejects good teachers on maps with paths longer than about 4."""
     advantage_sign = np.sign(q_teacher - q_teacher.mean(axis=-1, keepdims=True))
-    total = np.abs(f_teacher).sum(axis=(-2, -1))
-    agreement = (f_teacher * advantage_sign).sum(axis=(-2, -1))
+    return signed_agreement(f_teacher, advantage_sign)
+
+
+def signed_agreement(f_teacher, verdict):
+    """sum(F_n * verdict) / sum(|F_n| where verdict != 0); 0 where nothing was judged. Per batch row."""
+    total = (np.abs(f_teacher) * (verdict != 0)).sum(axis=(-2, -1))
+    agreement = (f_teacher * verdict).sum(axis=(-2, -1))
     return np.where(total > 0, agreement / np.where(total > 0, total, 1.0), 0.0)
+
+
+def experienced_values(next_cells, rewards, bootstrap, tolerance=1e-12, max_sweeps=10_000):
+    """Q of the transitions experienced, by value iteration: (B, S, A), -inf where the outcome is unknown.
+
+    next_cells (B, S, A) is the flat cell b * S + s' last reached from (s, a), -1 where (s, a) was never
+    tried; bootstrap is gamma * (1 - done) of that transition. Untried actions count for nothing (not 0),
+    and so do actions into states never left."""
+    tried = next_cells >= 0
+    lookup = np.where(tried, next_cells, 0).reshape(-1)
+    q = np.where(tried, 0.0, -np.inf)
+    with np.errstate(invalid="ignore"):
+        for _ in range(max_sweeps):
+            value = q.max(axis=-1).reshape(-1)
+            future = bootstrap * value.take(lookup).reshape(q.shape)
+            future = np.where(bootstrap == 0, 0.0, future)  # a done transition: no future, known or not
+            updated = np.where(tried, rewards + future, -np.inf)
+            change = np.abs(np.where(np.isfinite(updated), updated - q, 0.0)).max(initial=0.0)
+            if np.array_equal(np.isfinite(updated), np.isfinite(q)) and change < tolerance:
+                return updated
+            q = updated
+    return q
+
+
+def experienced_weight(f_teacher, experienced_q):
+    """w_n judged against what the environment's reward taught (`weight: experienced`): in each state with
+    at least two actions of known, unequal value, +1 for an action within VALUE_TOLERANCE of the best known
+    and -1 for the others; w_n = sum(F_n * that) / sum(|F_n| judged). Per batch row."""
+    known = np.isfinite(experienced_q)
+    best = np.where(known, experienced_q, -np.inf).max(axis=-1, keepdims=True)
+    worst = np.where(known, experienced_q, np.inf).min(axis=-1, keepdims=True)
+    judged = known & (best - worst > VALUE_TOLERANCE)
+    verdict = np.where(experienced_q >= best - VALUE_TOLERANCE, 1.0, -1.0)
+    return signed_agreement(f_teacher, np.where(judged, verdict, 0.0))
 
 
 class TeacherSlot:
@@ -62,6 +109,12 @@ class Learner:
         self.merged_weights = []  # one (B,) array per merge
         self.rejected = {"feedback": 0, "transitions": 0, "events": 0}
         self._cell_offsets = np.arange(batch) * num_states
+        # What each tried (s, a) last led to, for `weight: experienced`; one spare entry takes the rows a
+        # step skips. -1: never tried.
+        self._records = params.algorithm == "dm_taps" and params.weight == "experienced"
+        entries = batch * num_states * num_actions + 1
+        self._seen_next = np.full(entries, -1, dtype=np.int64)
+        self._seen_reward, self._seen_bootstrap = np.zeros(entries), np.zeros(entries)
         self._refresh_views()
 
     # --- teacher events -------------------------------------------------------------------------------
@@ -121,15 +174,27 @@ class Learner:
         self._refresh_views()
         if self.params.algorithm == "plain":
             return
-        weight = agreement_weight(slot.f, slot.q)
+        weight = self.teacher_weight(slot)
+        first = not self.merged_ids
         self.merged_ids.append(teacher_id)
         self.merged_weights.append(weight)
+        copy = first and self.params.first_merge == "copy"
         if slot.q is not self.q_global:
-            self.q_global[...] = slot.q if self.params.update_q == "identity" else minmax_merge(self.q_global, slot.q)
-        if self.params.update_f == "identity":
+            identity = copy or self.params.update_q == "identity"
+            self.q_global[...] = slot.q if identity else minmax_merge(self.q_global, slot.q)
+        if copy or self.params.update_f == "identity":
             self.f_global[...] = slot.f
         else:
             self.f_global += np.maximum(weight, 0.0)[:, None, None] * slot.f
+
+    def teacher_weight(self, slot):
+        """w_n of a teacher's tables, (B,), by the `weight` option."""
+        if self.params.weight == "advantage":
+            return agreement_weight(slot.f, slot.q)
+        shape = self.q_global.shape
+        return experienced_weight(slot.f, experienced_values(
+            self._seen_next[:-1].reshape(shape), self._seen_reward[:-1].reshape(shape),
+            self._seen_bootstrap[:-1].reshape(shape)))
 
     def present_teachers(self):
         return list(self.teachers)
@@ -217,6 +282,11 @@ class Learner:
             current = flat.take(entries)
             target = rewards + bootstrap * np.maximum.reduce(by_cell.take(next_cells, axis=0), axis=-1)
             flat.put(entries, current + step * (target - current))
+        if self._records:
+            recorded = np.where(step != 0, entries, len(self._seen_next) - 1)
+            self._seen_next.put(recorded, next_cells)
+            self._seen_reward.put(recorded, rewards)
+            self._seen_bootstrap.put(recorded, bootstrap)
 
     # Tables are contiguous (B, S, A); one row's (s, a) is entry (b * S + s) * A + a of the flat view.
     # take/put on those indices do what q[rows, s, a] does at a fraction of the cost of fancy indexing.

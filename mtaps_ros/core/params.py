@@ -58,6 +58,13 @@ LEARNER_NODE = (
           choices=("identity", "minmax")),
     Param("update_f", STRING, "weighted", "UPDATEF on departure: F_g = F_n, or Alg. 3's F_g += max(w_n,0) F_n",
           choices=("identity", "weighted")),
+    Param("weight", STRING, "experienced", "w_n of a departing teacher: experienced (its feedback against the "
+          "values of the transitions the learner tried; untried actions ignored) or advantage (sign of "
+          "Q_n - mean_a Q_n over all actions, which untried actions at Q = 0 bias against good teachers)",
+          choices=("experienced", "advantage")),
+    Param("first_merge", STRING, "weighted", "the first departing teacher: merged like any other (weighted), "
+          "or its tables copied in, Q_g = Q_n and F_g = F_n, as Alg. 1 is written (copy)",
+          choices=("weighted", "copy")),
     Param("tables_file", STRING, "", "npz of the global tables, loaded at start and saved on exit ('' = none)"),
 )
 
@@ -103,6 +110,8 @@ MTAPS = (
     Param("trials", INTEGER, 40, "experiment: independent trials per condition", 1, 100_000),
     Param("teachers", STRING_ARRAY, None, "session: the oracle sections to start"),
     Param("conditions", MAPPING, None, "experiment: name -> {teachers: [...], learner overrides}"),
+    Param("move_cost_on_terminal", BOOL, False, "experiment: the -0.5 move cost also on the move into a goal "
+          "or hole (+0.5 / -1.5 instead of +1 / -1); the live nodes do not read it"),
 )
 
 GROUPS = {"shared": SHARED, "env_node": ENV_NODE, "learner_node": LEARNER_NODE, "learner_live": LEARNER_LIVE,
