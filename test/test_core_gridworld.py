@@ -49,6 +49,14 @@ def test_transition_tables_follow_the_design():
     assert grid.next_state[2, left] == 2 and grid.reward[2, left] == 0.0  # terminal: absorbing, no reward
 
 
+def test_move_cost_on_terminal_charges_the_move_into_a_goal_or_hole_too():
+    grid = parse_map("S.G\n.H.", move_cost_on_terminal=True)
+    up, right, down, left = range(4)
+    assert grid.reward[1, right] == 0.5 and grid.reward[1, down] == -1.5 and grid.reward[0, down] == -0.5
+    assert grid.with_goals([2]).reward[1, right] == 0.5  # a biased teacher's map keeps the option
+    assert true_q(grid, 0.9)[1, right] == 0.5
+
+
 def test_value_iteration_on_a_tiny_map_matches_hand_computation():
     grid = parse_map("S.G")
     q = true_q(grid, 0.9)
@@ -102,3 +110,27 @@ def test_shipped_maps_have_equally_short_optimal_paths_to_each_side(name, moves,
     assert greedy_path(grid, q)[-1] in grid.goals
     # from the start, optimal play reaches a goal on either side, never a hole
     assert q[grid.start].max() == pytest.approx(true_q(grid.with_goals(grid.goals_on_side("left")), 0.9)[grid.start].max())
+
+
+@pytest.mark.parametrize("name, left_moves, right_moves", [("env_c", 7, 9), ("env_d", 6, 6)])
+def test_our_maps_path_lengths_per_side_and_optimal_play_never_prefers_a_hole(name, left_moves, right_moves):
+    grid = load_map(config_dir() / "maps" / f"{name}.yaml")
+    for side, moves in (("left", left_moves), ("right", right_moves)):
+        side_goals = grid.goals_on_side(side)
+        path = greedy_path(grid, true_q(grid.with_goals(side_goals), 0.9))
+        assert path[-1] in side_goals and len(path) - 1 == moves
+    q = true_q(grid, 0.9)
+    holes = set(grid.states_of("H"))
+    for state in np.flatnonzero(~grid.terminal):
+        best = np.flatnonzero(q[state] >= q[state].max() - 1e-9)
+        assert not holes & {int(grid.next_state[state, a]) for a in best}, divmod(int(state), grid.cols)
+
+
+def test_env_d_is_a_detour_the_straight_way_to_either_goal_ends_in_a_hole():
+    grid = load_map(config_dir() / "maps" / "env_d.yaml")
+    right, left = 1, 3
+    for action, moves in ((left, 3), (right, 3)):
+        state = grid.start
+        for _ in range(moves):
+            state = int(grid.next_state[state, action])
+        assert state in grid.states_of("H")

@@ -52,9 +52,10 @@ class Config:
     session_teachers: tuple
     conditions: dict  # name -> Condition
     other_sections: dict  # sections of nodes this loader does not know, left as they are
+    move_cost_on_terminal: bool = False
 
     def load_grid(self):
-        return load_map(self.map_path)
+        return load_map(self.map_path, move_cost_on_terminal=self.move_cost_on_terminal)
 
 
 def config_dir():
@@ -192,7 +193,7 @@ def load_config(path):
     return Config(source=source, shared=shared, map_path=map_path, env=env, learner=learner,
                   learner_node=learner_node, teachers=teachers, episodes=mtaps["episodes"], trials=mtaps["trials"],
                   session_teachers=tuple(mtaps["teachers"] or ()), conditions=conditions,
-                  other_sections=other_sections)
+                  other_sections=other_sections, move_cost_on_terminal=mtaps["move_cost_on_terminal"])
 
 
 def parse_condition(name, spec, learner, teachers, where):

@@ -212,7 +212,8 @@ def summary_document(config, results, episodes, seed):
         "conditions": {result.name: summarize(result, switch, window) for result in results},
         "config": {
             "source": config.source, "map": config.shared.map, "gamma": config.shared.gamma,
-            "max_moves": config.shared.max_moves, "seed": seed, "trials": len(results[0].trial_ids),
+            "max_moves": config.shared.max_moves, "move_cost_on_terminal": config.move_cost_on_terminal,
+            "seed": seed, "trials": len(results[0].trial_ids),
             "episodes": episodes, "switch_episode": switch, "switch_window": window,
             "conditions": {name: {"teachers": list(c.teachers), **asdict(c.learner)}
                            for name, c in config.conditions.items()},

@@ -3,7 +3,8 @@
 A map file is YAML with a `grid` block of equal-length rows over the characters of CELL_KINDS:
 `S` start, `G` goal (flag), `H` hole, `.` free. State `s = row * cols + col`; actions 0 up, 1 right,
 2 down, 3 left; moving off the grid stays in place. Rewards: +1 into a goal, -1 into a hole (both end
-the episode), -0.5 otherwise."""
+the episode), -0.5 otherwise; with `move_cost_on_terminal` the move into a goal or hole costs its -0.5 too
+(+0.5 and -1.5), the other reading of the paper's "-.5 for every action taken"."""
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,7 @@ class GridMap:
     name: str
     cells: tuple  # rows of characters
     source: str = "<text>"
+    move_cost_on_terminal: bool = False
     next_state: np.ndarray = field(init=False, repr=False)  # (S, A) int
     reward: np.ndarray = field(init=False, repr=False)  # (S, A) float
     terminal: np.ndarray = field(init=False, repr=False)  # (S,) bool: goals and holes
@@ -44,6 +46,8 @@ class GridMap:
         kinds = np.array([c for line in self.cells for c in line])
         terminal = (kinds == GOAL) | (kinds == HOLE)
         cell_reward = np.where(kinds == GOAL, GOAL_REWARD, np.where(kinds == HOLE, HOLE_REWARD, STEP_REWARD))
+        if self.move_cost_on_terminal:
+            cell_reward = np.where(terminal, cell_reward + STEP_REWARD, cell_reward)
         reward = cell_reward[next_state]
         # A terminal state has no future: it loops on itself with no reward (never reached by a learner).
         next_state[terminal] = np.flatnonzero(terminal)[:, None]
@@ -98,10 +102,11 @@ class GridMap:
         keep = set(goals)
         cells = tuple("".join(FREE if ch == GOAL and r * self.cols + c not in keep else ch
                               for c, ch in enumerate(line)) for r, line in enumerate(self.cells))
-        return GridMap(name=self.name, cells=cells, source=self.source)
+        return GridMap(name=self.name, cells=cells, source=self.source,
+                       move_cost_on_terminal=self.move_cost_on_terminal)
 
 
-def parse_map(text, name="map", source="<text>"):
+def parse_map(text, name="map", source="<text>", move_cost_on_terminal=False):
     """A GridMap from the ASCII grid `text`; MapError naming `source` for every way a grid can be wrong."""
     if not isinstance(text, str):
         raise MapError(f"{source}: the grid must be a block of text rows, not {type(text).__name__}")
@@ -124,7 +129,7 @@ def parse_map(text, name="map", source="<text>"):
         raise MapError(f"{source}: the grid needs exactly one start {START!r}, found {starts}")
     if not any(GOAL in line for line in lines):
         raise MapError(f"{source}: the grid has no goal {GOAL!r}")
-    grid = GridMap(name=name, cells=tuple(lines), source=source)
+    grid = GridMap(name=name, cells=tuple(lines), source=source, move_cost_on_terminal=move_cost_on_terminal)
     if not set(grid.goals) & reachable_states(grid, grid.start):
         raise MapError(f"{source}: no goal can be reached from the start without crossing a hole")
     return grid
@@ -144,7 +149,7 @@ def reachable_states(grid, start):
     return seen
 
 
-def load_map(path):
+def load_map(path, move_cost_on_terminal=False):
     """A GridMap from a map YAML file (`name`, `grid`); MapError naming the file on any problem."""
     path = Path(path)
     try:
@@ -155,7 +160,8 @@ def load_map(path):
         raise MapError(f"{path}: not valid YAML ({error})") from None
     if not isinstance(data, dict) or "grid" not in data:
         raise MapError(f"{path}: a map file needs a 'grid' key holding the ASCII grid")
-    return parse_map(data["grid"], name=str(data.get("name", path.stem)), source=str(path))
+    return parse_map(data["grid"], name=str(data.get("name", path.stem)), source=str(path),
+                     move_cost_on_terminal=move_cost_on_terminal)
 
 
 def true_q(grid, gamma, tolerance=1e-12, max_iterations=100_000):
