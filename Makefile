@@ -42,7 +42,7 @@ bench: setup
 	$(PY) bench/nodes_session.py
 
 reproduce: setup
-	for panel in fig2a fig2b fig2c; do $(VENV)/bin/mtaps experiment config/experiments/$$panel.yaml --out out/$$panel --jobs 2 || exit 1; done
+	for panel in fig2a fig2b fig2c fig2d fig2e fig2f fig2g; do $(VENV)/bin/mtaps experiment config/experiments/$$panel.yaml --out out/$$panel --jobs 2 || exit 1; done
 
 clean:
 	rm -rf $(VENV) build out mtaps_ros.egg-info
