@@ -14,6 +14,7 @@ from mtaps_ros.bag.score import score_bags
 from mtaps_ros.bag.session import BagError
 from mtaps_ros.bag.writer import BagWriter
 from mtaps_ros.core.experiment import dip_window, switch_dip, switch_episode
+from mtaps_ros.core.learner import experienced_values, experienced_weight
 
 
 def test_rewards_q_difference_and_dips_are_the_runners(recorded):
@@ -66,12 +67,19 @@ def test_teacher_counts_rates_agreement_and_weights(recorded):
         assert stats["rate"] == pytest.approx(len(judged) / len(answers))
         agreement = np.mean([(m.value > 0) == optimal[m.state, m.action] for m in judged])
         assert stats["agreement"] == pytest.approx(agreement)
-    # w_n as DESIGN.md defines it, from the tables the learner published at the end of the teacher's last episode
+    # w_n as DESIGN.md defines it (weight: experienced), from the teacher's F_n the learner published at the end
+    # of its last episode and the transitions recorded before it left
     last = [m for m in rosbags_messages(bag, "/mtaps/learner/status") if m.episode == switch - 1][-1]
     tables = next(t for t in last.teachers if t.teacher_id == "biased_right")
-    q, f = (np.asarray(x).reshape(last.num_states, last.num_actions) for x in (tables.q, tables.f))
-    advantage = q - q.mean(axis=1, keepdims=True)
-    assert teachers["biased_right"]["w_n"] == pytest.approx((f * np.sign(advantage)).sum() / np.abs(f).sum())
+    f = np.asarray(tables.f).reshape(1, last.num_states, last.num_actions)
+    next_cells = np.full(f.shape, -1)
+    rewards, bootstrap = np.zeros(f.shape), np.zeros(f.shape)
+    for t in rosbags_messages(bag, "/mtaps/transition"):
+        if t.episode < switch:
+            next_cells[0, t.state, t.action], rewards[0, t.state, t.action] = t.next_state, t.reward
+            bootstrap[0, t.state, t.action] = 0.0 if t.done else config.shared.gamma
+    weight = experienced_weight(f, experienced_values(next_cells, rewards, bootstrap))[0]
+    assert weight > 0 and teachers["biased_right"]["w_n"] == pytest.approx(weight)
     assert teachers["biased_left"]["w_n"] is None                # never left, never merged
 
 
