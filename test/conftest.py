@@ -80,15 +80,54 @@ def fastdds_shm_files():
     return set(Path("/dev/shm").glob("fastrtps_*")) | set(Path("/dev/shm").glob("sem.fastrtps_*"))
 
 
-def shm_files_in_use():
-    """Shared-memory files some live process still maps: those belong to somebody else's participant."""
+def shm_group(path):
+    """The Fast DDS segment or port a shm file belongs to: `fastrtps_X`, its lock file `fastrtps_X_el` and its
+    semaphore `sem.fastrtps_X_mutex` are one group, alive while any of them is in use."""
+    name = path.name.removeprefix("sem.")
+    for suffix in ("_el", "_sl", "_mutex"):
+        name = name.removesuffix(suffix)
+    return name
+
+
+def held_inodes():
+    """Inodes that some live process holds a lock on (/proc/locks: `N: FLOCK ADVISORY WRITE PID MAJ:MIN:INODE
+    START END`, waiters marked `->`)."""
+    inodes = set()
+    for line in Path("/proc/locks").read_text().splitlines():
+        fields = line.replace("->", "").split()
+        if len(fields) >= 6 and fields[5].count(":") == 2:
+            inodes.add(int(fields[5].rsplit(":", 1)[1]))
+    return inodes
+
+
+def shm_groups_in_use():
+    """Groups of which some live process maps a file or holds a file's lock. A port's `_el` file is never
+    mapped, only flock'ed by its listener: deleting it while the listener lives lets the next participant
+    take the port over, and the listener stops receiving (a subscriber that goes silent after a few messages)."""
     in_use = set()
     for maps in Path("/proc").glob("[0-9]*/maps"):
         try:
-            in_use.update(Path(line.split()[-1]) for line in maps.read_text().splitlines() if "/dev/shm/" in line)
+            in_use.update(shm_group(Path(line.split()[-1])) for line in maps.read_text().splitlines()
+                          if "/dev/shm/" in line)
+        except OSError:
+            continue
+    locked = held_inodes()
+    for path in fastdds_shm_files():
+        try:
+            if path.stat().st_ino in locked:
+                in_use.add(shm_group(path))
         except OSError:
             continue
     return in_use
+
+
+def remove_dead_shm_files(before):
+    """Remove the Fast DDS shm files created since `before` whose group no live process uses (what processes
+    killed by a signal leave behind)."""
+    in_use = shm_groups_in_use()
+    for leftover in fastdds_shm_files() - before:
+        if shm_group(leftover) not in in_use:
+            leftover.unlink(missing_ok=True)
 
 
 @pytest.fixture
@@ -97,8 +136,7 @@ def processes(ros_env, tmp_path):
     procs = Processes(ros_env, tmp_path)
     yield procs
     procs.stop_all()
-    for leftover in fastdds_shm_files() - before - shm_files_in_use():
-        leftover.unlink(missing_ok=True)
+    remove_dead_shm_files(before)
 
 
 def wait_for(predicate, timeout, interval=0.05, message="condition"):
