@@ -14,7 +14,7 @@ from mtaps_ros.core import params as table
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
-from mtaps_interfaces.msg import Action, EnvInfo, Feedback, Transition
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback, Transition
 
 PARAMS = table.SHARED + table.ENV_NODE
 TIMEOUT_CHECK_PERIOD_S = 0.01
@@ -35,14 +35,17 @@ class EnvNode(Node):
         self.feedback_seen = {}       # (episode, step) -> set of teacher ids that answered
         self.finished = False         # the node keeps serving; `finished` would end its spin loop
         self.stepping_done = False
+        self.episode_reward = 0.0
         self.transitions = qos.publisher(self, Transition, "transition")
         self.info = qos.publisher(self, EnvInfo, "env_info")
+        self.env_state = qos.publisher(self, EnvState, "env_state")
         qos.subscription(self, Action, "action", self.on_action)
         qos.subscription(self, Feedback, "feedback", self.on_feedback)
         lockstep = self.p["mode"] == "lockstep"
         self.create_timer(TIMEOUT_CHECK_PERIOD_S if lockstep else 1.0 / self.p["rate"],
                           self.on_timeout_check if lockstep else self.on_tick)
         self.publish_info()
+        self.publish_state()
 
     def publish_info(self):
         grid, gamma = self.grid, self.p["gamma"]
@@ -99,15 +102,27 @@ class EnvNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.feedback_seen.pop((self.episode, self.step), None)
         self.pending = None
+        self.episode_reward += msg.reward
         if done or truncated:
-            self.episode, self.step, self.state = self.episode + 1, 0, grid.start
+            self.stepping_done = self.episode + 1 >= self.p["episodes"]
+            if not self.stepping_done:
+                self.episode, self.step, self.state, self.episode_reward = self.episode + 1, 0, grid.start, 0.0
             self.feedback_seen = {key: ids for key, ids in self.feedback_seen.items() if key[0] >= self.episode}
-            self.stepping_done = self.episode >= self.p["episodes"]
         else:
             self.step, self.state = self.step + 1, next_state
         self.transitions.publish(msg)
+        self.publish_state()
         if self.stepping_done:
             self.get_logger().info(f"all {self.p['episodes']} episodes done: no more steps")
+
+    def publish_state(self):
+        """EnvState: where the session is, for late joiners; FINISHED (with the last episode) at its end."""
+        msg = EnvState(phase=EnvState.FINISHED if self.stepping_done else EnvState.RUNNING, episode=self.episode,
+                       step=self.step, state=self.state, episodes=self.p["episodes"],
+                       episode_reward=self.episode_reward,
+                       step_period=0.0 if self.p["mode"] == "lockstep" else 1.0 / self.p["rate"])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.env_state.publish(msg)
 
     def close(self):
         """Nothing to save: the env holds no learned state."""
