@@ -1,0 +1,50 @@
+"""Credit assignment for people (after TAMER, Knox & Stone 2009): a key is pressed a reaction delay after the
+move it judges was drawn, by which time a paced session may show a later move. A press is credited to one
+of the moves already drawn on the person's screen, by this rule (times on one monotonic clock):
+
+1. delay of move k = press time - the time move k was first drawn. The candidates are the moves whose delay
+   lies in the credit window [earliest, latest] (seconds; default 0.2-1.5 s, a human reaction range).
+2. Of the candidates, the one whose delay is closest to the middle of the window wins (ties: the earlier
+   move). One move is credited, not a share, because feedback is binary.
+3. No candidate (a move shown for longer than the window, or a press sooner than `earliest` after the
+   move on screen appeared): the move whose display interval, [drawn, next move drawn), overlaps the
+   window [press - latest, press - earliest] the most (ties: the later move); when no interval overlaps
+   it (the press came before any move was on screen for `earliest`), the move on screen.
+
+A move that was never drawn (replaced on screen before the screen was redrawn) is never a candidate, and
+neither is one drawn after the press. Plain Python, no rclpy: the human teacher and its tests share it."""
+from dataclasses import dataclass
+from typing import Sequence
+
+
+@dataclass(frozen=True)
+class CreditWindow:
+    earliest: float = 0.2     # s after a move was drawn: a press sooner cannot be a judgement of it
+    latest: float = 1.5       # s after a move was drawn: a press later is not a reaction to its appearing
+
+    def __post_init__(self):
+        if not 0.0 <= self.earliest < self.latest:
+            raise ValueError(f"credit window [{self.earliest}, {self.latest}]: need 0 <= earliest < latest")
+
+    @property
+    def middle(self) -> float:
+        return (self.earliest + self.latest) / 2
+
+
+def credited_index(drawn_at: Sequence[float], pressed_at: float, window: CreditWindow) -> int | None:
+    """The index in `drawn_at` (the times the moves were first drawn, in drawing order) of the move a press
+    at `pressed_at` is credited to, by the rule of this module; None when no move was drawn before it."""
+    shown = [i for i, t in enumerate(drawn_at) if t <= pressed_at]
+    if not shown:
+        return None
+    delays = {i: pressed_at - drawn_at[i] for i in shown}
+    candidates = [i for i in shown if window.earliest <= delays[i] <= window.latest]
+    if candidates:
+        return min(candidates, key=lambda i: (abs(delays[i] - window.middle), i))
+    start, end = pressed_at - window.latest, pressed_at - window.earliest
+
+    def overlap(i):
+        until = drawn_at[i + 1] if i + 1 < len(drawn_at) and drawn_at[i + 1] <= pressed_at else pressed_at
+        return max(0.0, min(until, end) - max(drawn_at[i], start))
+    best = max(shown, key=lambda i: (overlap(i), i))
+    return best if overlap(best) > 0 else shown[-1]
