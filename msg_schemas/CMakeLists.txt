@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/EnvInfo.msg"
   "msg/EnvState.msg"
   "msg/Feedback.msg"
+  "msg/KeyPress.msg"
   "msg/LearnerStatus.msg"
   "msg/TeacherEvent.msg"
   "msg/TeacherTables.msg"

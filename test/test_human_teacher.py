@@ -1,48 +1,45 @@
-"""The human teacher in a real terminal (tmux): the grid on screen, '+'/'-' reach the learner exactly as
-typed and name the step that was shown, 'q' and Ctrl-C send LEAVE and restore the terminal; a clear error
-when stdin is not a terminal."""
+"""The human teacher in a real terminal (tmux): the screen explains itself, keys reach the learner credited to
+the move judged (scripted participants with reaction delays), undo cancels exactly, the session's end, q,
+Ctrl-C, SIGTERM and a closed window (SIGHUP) all send LEAVE and restore the terminal, duplicate and empty
+ids are refused, two people teach at once, and every key is in the bag's study log."""
 import os
+import re
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from conftest import EXE_DIR, wait_for
+from conftest import EXE_DIR, ROOT, wait_for
 from ros_observer import observing
+
+sys.path.insert(0, str(ROOT / "tools"))
+from tmux_participant import Tmux, participant, shown_move, wait_screen  # noqa: E402
 
 CONFIG = """
 /**:
-  ros__parameters: {map: env_a, seed: 0, trial: 0, gamma: 0.9, max_moves: 40}
+  ros__parameters: {{map: env_a, seed: 0, trial: 0, gamma: 0.9, max_moves: 40}}
 env_node:
-  ros__parameters: {mode: paced, rate: 4.0, episodes: 100000}
+  ros__parameters: {{mode: paced, rate: {rate}, episodes: {episodes}}}
 learner_node:
-  ros__parameters: {algorithm: dm_taps, tau: 0.1, theta: 0.1, f_init: fresh, update_f: identity}
+  ros__parameters: {{algorithm: dm_taps, tau: 0.1, theta: 0.1, f_init: fresh, update_f: identity}}
 """
+KEYS_TOPIC = "/mtaps/teachers/{}/keys"
+EXIT = re.compile(r"EXIT=(\d+)")
 
 
-class Tmux:
-    """One tmux server of our own (a private socket), running a shell in a 100x30 pane."""
+def write_config(tmp_path, rate=4.0, episodes=100000):
+    config = tmp_path / f"paced_{rate}_{episodes}.yaml"
+    config.write_text(CONFIG.format(rate=rate, episodes=episodes))
+    return config
 
-    def __init__(self, tmp_path, env):
-        self.socket, self.env = str(tmp_path / "tmux.sock"), env
-        self.run("new-session", "-d", "-x", "100", "-y", "30", "bash --norc --noprofile")
 
-    def run(self, *args):
-        return subprocess.run(["tmux", "-S", self.socket, *args], env=self.env, capture_output=True, text=True,
-                              check=True, timeout=10).stdout
-
-    def type(self, *keys):
-        self.run("send-keys", "-t", "0", *keys)
-
-    def type_literally(self, text):
-        self.run("send-keys", "-t", "0", "-l", text)
-
-    def screen(self):
-        return self.run("capture-pane", "-p", "-t", "0")
-
-    def close(self):
-        subprocess.run(["tmux", "-S", self.socket, "kill-server"], env=self.env, capture_output=True, timeout=10)
+def start_session(processes, config, observers=1):
+    processes.node("env_node", "--ros-args", "--params-file", config)
+    return processes.node("learner_node", "--ros-args", "--params-file", config,
+                          "-p", f"wait_for_subscribers:={observers}")
 
 
 def feedback_table(rows, shape):
@@ -52,95 +49,255 @@ def feedback_table(rows, shape):
     return table
 
 
-def start_teacher(tmux, tmp_path, teacher_id):
-    """Start the teacher in the pane, between two snapshots of the terminal settings."""
-    before, after = tmp_path / f"{teacher_id}.before", tmp_path / f"{teacher_id}.after"
-    tmux.type(f"clear; stty -g > {before}; {EXE_DIR / 'human_teacher'} --ros-args -p teacher_id:={teacher_id}; "
-              f"stty -g > {after}", "Enter")
-    wait_for(lambda: f"teacher '{teacher_id}'" in tmux.screen(), 30, message=f"{teacher_id}'s screen")
+def start_teacher(tmux, tmp_path, teacher_id, target="0", command=None):
+    """Start the teacher in the pane between two snapshots of the terminal settings, and its exit code after."""
+    before, after = tmp_path / f"{teacher_id}{target}.before", tmp_path / f"{teacher_id}{target}.after"
+    command = command or f"{EXE_DIR / 'human_teacher'} --ros-args -p teacher_id:={teacher_id}"
+    tmux.type(f"clear; stty -g > {before}; {command}; echo EXIT=$?; stty -g > {after}", "Enter", target=target)
+    wait_screen(tmux, lambda s: "teaching the robot as" in s or EXIT.search(s), 30, f"{teacher_id}'s screen", target)
     return before, after
 
 
-def teach(tmux, teacher_id, log, keys):
-    """Type `keys` one at a time once the grid shows, each once the previous one's Feedback came; returns
-    the screen after the last."""
-    wait_for(lambda: "@" in tmux.screen() and "episode" in tmux.screen(), 30, message="the grid with the agent")
-    # The ARRIVE is transient_local: once the test's observer has it, it has discovered this teacher and
-    # will get its feedback (a message sent before that would be lost to the observer, not to the learner).
-    wait_for(lambda: any(e["teacher_id"] == teacher_id and e["kind"] == "ARRIVE" for e in log.events), 10,
-             message=f"{teacher_id}'s ARRIVE")
+def joined(tmux, teacher_id, log, target="0"):
+    """Wait until the teacher shows a move and has joined (its keys reach the learner from now on), and the
+    test's observer has its ARRIVE (so it also gets its feedback); returns the ARRIVE."""
+    wait_screen(tmux, lambda s: shown_move(s) and "teaching now: you" in s, 30, f"{teacher_id} joined", target)
+    return wait_for(lambda: next((e for e in log.events if e["teacher_id"] == teacher_id and e["kind"] == "ARRIVE"),
+                                 None), 10, message=f"{teacher_id}'s ARRIVE")
+
+
+def teach(tmux, teacher_id, log, keys, target="0"):
+    """Type `keys` one at a time, each once the previous one's Feedback came; returns the screen after."""
     for key in keys:
-        tmux.type_literally(key)
         sent = sum(1 for f in log.feedback if f["teacher_id"] == teacher_id)
+        tmux.type_literally(key, target)
         wait_for(lambda: sum(1 for f in log.feedback if f["teacher_id"] == teacher_id) > sent, 10,
-                 message=f"the feedback of key {key!r}; {len(log.transitions)} steps; the screen:\n{tmux.screen()}")
-    return tmux.screen()
+                 message=f"the feedback of key {key!r}; the screen:\n{tmux.screen(target)}")
+    return tmux.screen(target)
 
 
-def settings_after_exit(before, after):
-    """The terminal settings (stty -g) from before the teacher started and after it exited."""
+def exited(before, after):
+    """(settings before, settings after, exit code) once the teacher in the pane exited."""
     wait_for(lambda: after.exists() and after.read_text(), 15, message="the teacher to exit")
     return before.read_text(), after.read_text()
 
 
-def teacher_pid(tmux):
+def exit_code(tmux, target="0"):
+    return int(wait_screen(tmux, EXIT.search, 15, "the exit code", target)[1])
+
+
+def teacher_pid(tmux, target="0"):
     """The human teacher running in the pane: the pane shell's child process."""
-    shell = int(tmux.run("list-panes", "-t", "0", "-F", "#{pane_pid}").split()[0])
+    shell = tmux.pane_pid(target)
     children = Path(f"/proc/{shell}/task/{shell}/children").read_text().split()
     assert len(children) == 1, children
     return int(children[0])
 
 
-def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, processes):
-    config = tmp_path / "paced.yaml"
-    config.write_text(CONFIG)
-    tmux = Tmux(tmp_path, ros_env)
-    try:
-        with observing(ros_env) as log:
-            # The subscribers first: the env and learner then discover them while starting up.
-            settings = start_teacher(tmux, tmp_path, "alice")
-            processes.node("env_node", "--ros-args", "--params-file", config)
-            processes.node("learner_node", "--ros-args", "--params-file", config, "-p", "wait_for_subscribers:=1")
-            screen = teach(tmux, "alice", log, ["+", "-", "="])
-            tmux.type("q")
-            before, after = settings_after_exit(*settings)
-            # env_a's rows as drawn (the agent, '@', covers one cell of one row at most)
-            assert "@" in screen and (". H H H ." in screen or "G . H . G" in screen)
-            assert "'+' or '=' good move" in screen and "'-' bad move" in screen and "'q' leave" in screen
-            assert "2 positive, 1 negative" in screen
-            assert after == before, "q left the terminal in cbreak mode"
+def events_of(log, teacher_id, kind):
+    return [e for e in log.events if e["teacher_id"] == teacher_id and e["kind"] == kind]
 
-            alice = [f for f in log.feedback if f["teacher_id"] == "alice"]
-            assert [f["value"] for f in alice] == [1, -1, 1]
-            steps = {(t["episode"], t["step"], t["state"], t["action"]) for t in log.transitions}
-            shown = [(f["episode"], f["step"], f["state"], f["action"]) for f in alice]
-            assert all(step in steps for step in shown), (shown, sorted(steps)[-20:])
-            leave = wait_for(lambda: [e for e in log.events if e["teacher_id"] == "alice" and e["kind"] == "LEAVE"],
-                             10, message="alice's LEAVE")
-            assert len(leave) == 1
-            # update_f identity: after alice's LEAVE the global F is her F, exactly the keys she typed.
-            merged = wait_for(lambda: next((s for s in log.statuses if "alice" in s["merged_teacher_ids"]), None),
-                              10, message="the merge of alice's tables")
-            shape = (merged["num_states"], merged["num_actions"])
-            np.testing.assert_array_equal(np.reshape(merged["global_f"], shape), feedback_table(alice, shape))
 
-            settings = start_teacher(tmux, tmp_path, "bob")
-            teach(tmux, "bob", log, ["-"])
-            tmux.type("C-c")
-            before, after = settings_after_exit(*settings)
-            assert after == before, "Ctrl-C left the terminal in cbreak mode"
-            wait_for(lambda: any(e["teacher_id"] == "bob" and e["kind"] == "LEAVE" for e in log.events), 10,
-                     message="bob's LEAVE after Ctrl-C")
+@pytest.fixture
+def tmux(tmp_path, ros_env):
+    session = Tmux(tmp_path / "tmux.sock", ros_env, height=32)
+    yield session
+    session.close()
 
-            settings = start_teacher(tmux, tmp_path, "carol")
-            teach(tmux, "carol", log, [])
-            os.kill(teacher_pid(tmux), signal.SIGTERM)
-            before, after = settings_after_exit(*settings)
-            assert after == before, "SIGTERM left the terminal in cbreak mode"
-            wait_for(lambda: any(e["teacher_id"] == "carol" and e["kind"] == "LEAVE" for e in log.events), 10,
-                     message="carol's LEAVE after SIGTERM")
-    finally:
-        tmux.close()
+
+def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, processes, tmux):
+    config = write_config(tmp_path)
+    with observing(ros_env) as log:
+        # The teacher first: it waits for the env's state and for the learner to hear it before it joins.
+        settings = start_teacher(tmux, tmp_path, "alice")
+        assert "Task:" in tmux.screen() and "Legend: S start   G goal" in tmux.screen()
+        start_session(processes, config)
+        joined(tmux, "alice", log)
+        screen = teach(tmux, "alice", log, ["+", "-", "="])
+        tmux.type("q")
+        before, after = exited(*settings)
+        assert exit_code(tmux) == 0
+        assert "@" in screen and ("G . H . G" in screen or "H H H" in screen)
+        assert "+ or = good move   - bad move   u undo your last key   q leave" in screen
+        assert "your feedback: 2 positive, 1 negative, 0 undone" in screen
+        assert "sent for episode" in screen and "next move in" in screen
+        assert after == before, "q left the terminal in cbreak mode"
+
+        alice = [f for f in log.feedback if f["teacher_id"] == "alice"]
+        assert [f["value"] for f in alice] == [1, -1, 1]
+        steps = {(t["episode"], t["step"], t["state"], t["action"]) for t in log.transitions}
+        credited = [(f["episode"], f["step"], f["state"], f["action"]) for f in alice]
+        assert all(step in steps for step in credited), (credited, sorted(steps)[-20:])
+        wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
+        assert len(events_of(log, "alice", "LEAVE")) == 1
+        # update_f identity: after alice's LEAVE the global F is her F, exactly the keys she typed.
+        merged = wait_for(lambda: next((s for s in log.statuses if "alice" in s["merged_teacher_ids"]), None),
+                          10, message="the merge of alice's tables")
+        shape = (merged["num_states"], merged["num_actions"])
+        np.testing.assert_array_equal(np.reshape(merged["global_f"], shape), feedback_table(alice, shape))
+
+        settings = start_teacher(tmux, tmp_path, "bob")
+        joined(tmux, "bob", log)
+        teach(tmux, "bob", log, ["-"])
+        tmux.type("C-c")
+        before, after = exited(*settings)
+        assert after == before, "Ctrl-C left the terminal in cbreak mode"
+        wait_for(lambda: events_of(log, "bob", "LEAVE"), 10, message="bob's LEAVE after Ctrl-C")
+
+        settings = start_teacher(tmux, tmp_path, "carol")
+        joined(tmux, "carol", log)
+        os.kill(teacher_pid(tmux), signal.SIGTERM)
+        before, after = exited(*settings)
+        assert after == before, "SIGTERM left the terminal in cbreak mode"
+        wait_for(lambda: events_of(log, "carol", "LEAVE"), 10, message="carol's LEAVE after SIGTERM")
+
+
+def test_a_first_press_right_after_the_first_screen_reaches_the_learner(tmp_path, ros_env, processes, tmux):
+    """The teacher joins only once the learner hears it: a key pressed as soon as it shows a move is not lost."""
+    config = write_config(tmp_path)
+    with observing(ros_env) as log:
+        start_session(processes, config)
+        start_teacher(tmux, tmp_path, "alice")
+        wait_screen(tmux, lambda s: shown_move(s) and "teaching now: you" in s, 30, "alice joined")
+        tmux.type_literally("+")
+        wait_for(lambda: [f for f in log.feedback if f["teacher_id"] == "alice"], 10, message="the first press")
+        tmux.type("q")
+        merged = wait_for(lambda: next((s for s in log.statuses if "alice" in s["merged_teacher_ids"]), None),
+                          10, message="the merge of alice's tables")
+        assert np.count_nonzero(merged["global_f"]) == 1
+
+
+def test_scripted_participant_presses_are_credited_to_the_move_judged(tmp_path, ros_env, processes, tmux):
+    """At 1 move/s, presses 0.6-1.15 s after a move appeared (so half of them come after the next move is on
+    screen) name the judged move; the move on screen at the press was the one credited 0 or 1 moves later.
+    Measured here: 4 of 4 (bench/human_credit.py gives the figures at 2 and 0.5 Hz); the old rule, the move on
+    screen, gets the two presses after 1 s wrong."""
+    config = write_config(tmp_path, rate=1.0)
+    bag = tmp_path / "bag"
+    processes.node("recorder", "--ros-args", "-p", f"output:={bag}")
+    with observing(ros_env) as log:
+        start_session(processes, config, observers=2)
+        start_teacher(tmux, tmp_path, "alice")
+        joined(tmux, "alice", log)
+        judged = participant(tmux, delays=[0.6, 1.1, 0.8, 1.15], presses=4)
+        wait_for(lambda: len([f for f in log.feedback if f["teacher_id"] == "alice"]) == 4, 10,
+                 message="the four presses")
+        tmux.type("q")
+        wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
+    feedback = [f for f in log.feedback if f["teacher_id"] == "alice"]
+    credited = [(f["episode"], f["step"]) for f in feedback]
+    hits = sum(move == got for (move, _, _), got in zip(judged, credited))
+    assert hits >= 3, list(zip(judged, credited))
+    processes.stop(processes.children[0])
+    from mtaps_ros.bag.session import load_session
+    late = [m.moves_late for m in load_session(bag).feedback if m.teacher_id == "alice"]
+    assert len(late) == 4 and all(n in (0, 1) for n in late) and any(n == 1 for n in late), late
+
+
+def test_undo_cancels_exactly_and_the_study_log_records_every_key(tmp_path, ros_env, processes, tmux):
+    config = write_config(tmp_path)
+    bag = tmp_path / "bag"
+    recorder = processes.node("recorder", "--ros-args", "-p", f"output:={bag}")
+    with observing(ros_env) as log:
+        start_session(processes, config, observers=2)
+        start_teacher(tmux, tmp_path, "alice")
+        joined(tmux, "alice", log)
+        teach(tmux, "alice", log, ["+", "u", "-"])
+        tmux.type_literally("x")        # not a key: ignored, and logged as such
+        tmux.type_literally("u")
+        wait_for(lambda: len([f for f in log.feedback if f["teacher_id"] == "alice"]) == 4, 10,
+                 message="the second undo")
+        screen = tmux.screen()
+        tmux.type_literally("u")        # nothing left to undo
+        wait_screen(tmux, lambda s: "nothing to undo" in s, 10, "nothing to undo")
+        tmux.type("q")
+        merged = wait_for(lambda: next((s for s in log.statuses if "alice" in s["merged_teacher_ids"]), None),
+                          10, message="the merge of alice's tables")
+    assert "your feedback: 0 positive, 0 negative, 2 undone" in screen
+    assert np.count_nonzero(merged["global_f"]) == 0, "an undo must cancel its press exactly in F"
+    processes.stop(recorder)
+    from mtaps_ros.bag.reader import BagReader
+    from mtaps_ros.bag.session import load_session
+    sent = [m for m in load_session(bag).feedback if m.teacher_id == "alice"]
+    assert [(m.value, m.retraction) for m in sent] == [(1, False), (-1, True), (-1, False), (1, True)]
+    assert (sent[1].episode, sent[1].step, sent[1].state) == (sent[0].episode, sent[0].step, sent[0].state)
+    keys = [m.message for m in BagReader(bag).messages(topics=[KEYS_TOPIC.format("alice")])]
+    from mtaps_interfaces.msg import KeyPress
+    assert [(k.key, k.outcome) for k in keys] == [
+        ("+", KeyPress.FEEDBACK), ("u", KeyPress.UNDO), ("-", KeyPress.FEEDBACK), ("x", KeyPress.IGNORED),
+        ("u", KeyPress.UNDO), ("u", KeyPress.IGNORED), ("q", KeyPress.LEAVE)]
+    assert keys[5].reason == "nothing to undo" and all(k.shown for k in keys)
+    assert all((k.episode, k.step, k.value) == (m.episode, m.step, m.value)
+               for k, m in zip([k for k in keys if k.outcome != KeyPress.IGNORED], sent))
+
+
+def test_session_end_reaches_the_person_who_leaves_and_is_merged(tmp_path, ros_env, processes, tmux):
+    config = write_config(tmp_path, rate=8.0, episodes=3)
+    with observing(ros_env) as log:
+        settings = start_teacher(tmux, tmp_path, "alice")
+        start_session(processes, config)
+        joined(tmux, "alice", log)
+        teach(tmux, "alice", log, ["+"])
+        before, after = exited(*settings)
+        screen = tmux.screen()
+        assert exit_code(tmux) == 0 and after == before
+        assert "THE SESSION IS OVER" in screen and "the session is over: 1 positive, 0 negative" in screen
+        leave = wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
+        assert leave[0]["episode"] == 2
+        wait_for(lambda: any("alice" in s["merged_teacher_ids"] for s in log.statuses), 10,
+                 message="the merge of alice's tables")
+
+
+def test_closing_the_window_sends_leave_not_lost(tmp_path, ros_env, processes, tmux):
+    config = write_config(tmp_path)
+    with observing(ros_env) as log:
+        start_session(processes, config)
+        window = tmux.new_window()
+        start_teacher(tmux, tmp_path, "alice", target=window)
+        joined(tmux, "alice", log, target=window)
+        tmux.run("kill-window", "-t", window)       # the terminal goes away: SIGHUP
+        wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE after SIGHUP")
+        wait_for(lambda: any("alice" in s["merged_teacher_ids"] for s in log.statuses), 10,
+                 message="the merge of alice's tables")
+        assert not events_of(log, "alice", "LOST")
+
+
+def test_two_people_at_once_see_each_other_and_a_late_one_joins_at_the_current_episode(
+        tmp_path, ros_env, processes, tmux):
+    config = write_config(tmp_path, rate=8.0)
+    with observing(ros_env) as log:
+        start_session(processes, config)
+        start_teacher(tmux, tmp_path, "alice")
+        joined(tmux, "alice", log)
+        wait_for(lambda: log.transitions and log.transitions[-1]["episode"] >= 1, 30, message="episode 1")
+        window = tmux.new_window()
+        start_teacher(tmux, tmp_path, "bob", target=window)
+        arrive = joined(tmux, "bob", log, target=window)
+        running = {t["episode"] for t in log.transitions if abs(t["stamp"] - arrive["stamp"]) < 1.0}
+        assert arrive["episode"] >= 1 and arrive["episode"] in running, (arrive, running)
+        wait_screen(tmux, lambda s: "teaching now: you, bob" in s, 10, "bob on alice's screen")
+        wait_screen(tmux, lambda s: "teaching now: you, alice" in s, 10, "alice on bob's screen", window)
+        teach(tmux, "alice", log, ["+"])
+        teach(tmux, "bob", log, ["-"], target=window)
+        assert {f["teacher_id"] for f in log.feedback} == {"alice", "bob"}
+
+
+def test_a_duplicate_or_empty_id_is_refused(tmp_path, ros_env, processes, tmux):
+    config = write_config(tmp_path)
+    with observing(ros_env) as log:
+        start_session(processes, config)
+        start_teacher(tmux, tmp_path, "alice")
+        joined(tmux, "alice", log)
+        window = tmux.new_window()
+        start_teacher(tmux, tmp_path, "alice2", target=window,
+                      command=f"{EXE_DIR / 'human_teacher'} --ros-args -p teacher_id:=alice")
+        assert exit_code(tmux, window) == 2
+        assert "teacher id 'alice' is already teaching in this session" in tmux.screen(window)
+        assert len(events_of(log, "alice", "ARRIVE")) == 1
+    for command in (f"{ROOT / '.venv/bin/mtaps'} teach --id ''", str(EXE_DIR / "human_teacher")):
+        tmux.type(f"clear; {command}; echo EXIT=$?", "Enter", target=window)
+        assert exit_code(tmux, window) == 2
+        assert "the teacher id is empty" in tmux.screen(window) and "Traceback" not in tmux.screen(window)
 
 
 def test_not_a_terminal_is_a_clear_error(ros_env):
@@ -151,10 +308,12 @@ def test_not_a_terminal_is_a_clear_error(ros_env):
 
 
 def test_message_strings_cannot_write_escape_sequences():
-    from mtaps_ros.nodes.terminal import render_view
+    from mtaps_ros.nodes.terminal import View, render_view
     hostile_map = "..S\x1b[2J..\n.H\x9b31m...\nG\x07...G"
-    shown = {"episode": 1, "step": 2, "state": 2, "action": 1, "reward": -0.5, "next_state": 3}
-    screen = render_view("eve\x1b]0;owned\x07", (hostile_map, 5, 2), shown, -0.5, {1: 0, -1: 0}, "keys",
-                         note="\x1b[31mred")
+    move = {"episode": 1, "step": 2, "state": 2, "action": 1, "reward": -0.5, "next_state": 3}
+    view = View(teacher_id="eve\x1b]0;owned\x07", map_text=hostile_map, cols=5, agent=3, move=move,
+                others=("mal\x1b[31mlory",), last_key="\x1b[31mred", status="\x9bbad")
+    screen = "\n".join(render_view(view, "keys"))
     assert not any(ch in screen for ch in "\x1b\x07\x9b")
     assert "'eve?]0;owned?'" in screen and ". H ? 3 1 m" in screen and "?[31mred" in screen
+    assert "mal?[31mlory" in screen and "?bad" in screen

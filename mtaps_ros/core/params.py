@@ -71,6 +71,9 @@ LEARNER_LIVE = (
 
 HUMAN_TEACHER = (
     Param("teacher_id", STRING, "", "this teacher's id ('' = the node name)"),
+    Param("credit_earliest", DOUBLE, 0.2, "credit window: a press is credited to a move drawn at least this "
+          "many seconds before it (mtaps_ros/credit.py)", 0.0, 60.0),
+    Param("credit_latest", DOUBLE, 1.5, "credit window: ... and at most this many seconds before it", 0.01, 60.0),
 )
 
 RECORDER = (
