@@ -15,6 +15,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mtaps_ros.monitor import watch_paced
+
 EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
 EVENT_NAMES = {0: "ARRIVE", 1: "LEAVE", 2: "LOST"}
 FEEDBACK_NAMES = {1: "positive", -1: "negative", 0: "abstain"}
@@ -254,6 +256,7 @@ def run(args):
     observer = make_observer(log)
     executor = SingleThreadedExecutor()
     executor.add_node(observer)
+    watch_paced(executor, config)       # the experimenter's view while a paced session runs (mtaps_ros/monitor.py)
     started = time.monotonic()
     problem = None
     try:
