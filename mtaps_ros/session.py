@@ -111,6 +111,9 @@ class SessionLog:
         for row in self.transitions:
             steps_by_episode[row["episode"]] = steps_by_episode.get(row["episode"], 0) + 1
             teachers_by_episode.setdefault(row["episode"], set()).update(row["feedback_from"])
+        for row in self.feedback:       # a person's feedback comes after the step, so feedback_from lacks it
+            if row["value"] != 0 and row["episode"] in teachers_by_episode:
+                teachers_by_episode[row["episode"]].add(row["teacher_id"])
         steps = len(self.transitions)
         stepping = self.transitions[-1]["stamp"] - self.transitions[0]["stamp"] if steps > 1 else 0.0
         lines = [f"{len(steps_by_episode)} episodes, {steps} steps in {seconds:.1f} s with start-up; "
