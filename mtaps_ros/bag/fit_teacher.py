@@ -5,7 +5,9 @@ Estimated: the likelihood of giving feedback and its decay over episodes (dimini
 teacher rewards (the optimal policy, a left or right preference and the rows it applies to, or nothing:
 random); the threshold T (hard or soft, margin, temperature) and the accuracy A, which together give the
 p(AE) curve. Also reported: agreement with the optimal policy and self-consistency (same answer to the
-same state and action). The YAML's comments carry the fit's numbers and the p(AE) curve."""
+same state and action). A person's undone presses (Feedback.retraction) are left out, and Feedback.moves_late
+tells timing slips (right for the move on screen at the press) from inaccuracy. The YAML's comments carry
+the fit's numbers and the p(AE) curve."""
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -172,13 +174,51 @@ def p_ae_curve(action_evaluation, positive, predicted):
     return curve
 
 
+def standing(feedback):
+    """The presses that stand: each retraction (an undo) removes itself and the latest earlier press it takes
+    back, the same (episode, step, state, action) with the opposite value. Returns (standing, undone count)."""
+    kept, undone = [], 0
+    for message in feedback:
+        if not getattr(message, "retraction", False):
+            kept.append(message)
+            continue
+        key = (message.episode, message.step, message.state, message.action, -message.value)
+        match = next((i for i in range(len(kept) - 1, -1, -1)
+                      if (kept[i].episode, kept[i].step, kept[i].state, kept[i].action, kept[i].value) == key), None)
+        if match is not None:
+            del kept[match]
+            undone += 1
+    return kept, undone
+
+
+def timing(given, transitions, good):
+    """Timing told from inaccuracy, with Feedback.moves_late: of the presses whose sign disagrees with the
+    fitted model on the credited move, those that agree on the move on screen at the press (moves_late
+    Transitions later) are timing slips, the others inaccuracy. `good(state, action)` is P(good) of the
+    fitted model."""
+    order = {(t.episode, t.step): i for i, t in enumerate(transitions)}
+    late = [f for f in given if getattr(f, "moves_late", 0) > 0]
+    slips = wrong = 0
+    for f in given:
+        if (f.value > 0) == (good(f.state, f.action) >= 0.5):
+            continue
+        index = order.get((f.episode, f.step))
+        shown = transitions[index + f.moves_late] if (getattr(f, "moves_late", 0) > 0 and index is not None
+                                                      and index + f.moves_late < len(transitions)) else None
+        if shown is not None and (f.value > 0) == (good(shown.state, shown.action) >= 0.5):
+            slips += 1
+        else:
+            wrong += 1
+    return {"credited_late": len(late), "disagreeing": slips + wrong, "timing_slips": slips, "inaccurate": wrong}
+
+
 def fit_session(session, teacher_id):
     """The fitted TeacherParams of `teacher_id` in a Session and a report of the fit (plain values)."""
     from mtaps_ros.bag.score import grid_of, optimal_actions
     from mtaps_ros.core.teachers import TeacherModel
 
     spans = presence(session.events).get(teacher_id)
-    given = [f for f in session.feedback if f.teacher_id == teacher_id and f.value != ABSTAIN]
+    given, undone = standing([f for f in session.feedback if f.teacher_id == teacher_id and f.value != ABSTAIN])
     if not given:
         known = sorted({f.teacher_id for f in session.feedback} | set(presence(session.events)))
         raise BagError(f"{session.path}: no feedback from teacher {teacher_id!r} to fit "
@@ -212,7 +252,8 @@ def fit_session(session, teacher_id):
         "standard_errors": errors, "log_likelihood_giving": likelihood_ll, "log_likelihood_sign": judgement_ll,
         "bic_sign": bic,
         "p_ae": p_ae_curve((true_q - true_q.max(axis=1, keepdims=True))[states, actions], positive, predicted),
-        "truncated": session.cut,
+        "truncated": session.cut, "undone": undone,
+        "timing": timing(given, session.transitions, lambda state, action: model.good[state, action]),
     }
     return params, report
 
@@ -241,6 +282,10 @@ def report_comments(report):
                                              if value is not None),
              f"log-likelihood: giving {report['log_likelihood_giving']:.2f}, sign {report['log_likelihood_sign']:.2f} "
              f"(BIC {report['bic_sign']:.2f})",
+             f"undone presses (left out): {report['undone']}; credited to an earlier move than the one on screen: "
+             f"{report['timing']['credited_late']}; of the {report['timing']['disagreeing']} that disagree with the "
+             f"fitted model, {report['timing']['timing_slips']} agree on the move on screen (timing), "
+             f"{report['timing']['inaccurate']} on neither (inaccuracy)",
              "p(AE) curve, AE = Q*(s,a) - max Q*(s,.): bin, n, observed P(+1), fitted P(+1)"]
     lines += [f"  [{row['ae_from']:g}, {row['ae_to']:g}): n={row['n']}, observed {row['observed']:.3f}, "
               f"fitted {row['fitted']:.3f}" for row in report["p_ae"]]
