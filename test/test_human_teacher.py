@@ -255,8 +255,10 @@ def test_closing_the_window_sends_leave_not_lost(tmp_path, ros_env, processes, t
         window = tmux.new_window()
         start_teacher(tmux, tmp_path, "alice", target=window)
         joined(tmux, "alice", log, target=window)
+        pid = teacher_pid(tmux, window)
         tmux.run("kill-window", "-t", window)       # the terminal goes away: SIGHUP
         wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE after SIGHUP")
+        wait_for(lambda: not Path(f"/proc/{pid}").exists(), 10, message="the teacher to exit")
         wait_for(lambda: any("alice" in s["merged_teacher_ids"] for s in log.statuses), 10,
                  message="the merge of alice's tables")
         assert not events_of(log, "alice", "LOST")
@@ -294,10 +296,19 @@ def test_a_duplicate_or_empty_id_is_refused(tmp_path, ros_env, processes, tmux):
         assert exit_code(tmux, window) == 2
         assert "teacher id 'alice' is already teaching in this session" in tmux.screen(window)
         assert len(events_of(log, "alice", "ARRIVE")) == 1
-    for command in (f"{ROOT / '.venv/bin/mtaps'} teach --id ''", str(EXE_DIR / "human_teacher")):
-        tmux.type(f"clear; {command}; echo EXIT=$?", "Enter", target=window)
-        assert exit_code(tmux, window) == 2
-        assert "the teacher id is empty" in tmux.screen(window) and "Traceback" not in tmux.screen(window)
+        first = teacher_pid(tmux)
+        tmux.run("kill-session")      # every terminal gone at once (the read end reports EOF or EIO)
+        wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
+        wait_for(lambda: not Path(f"/proc/{first}").exists(), 10, message="the teacher to exit")
+    tmux = Tmux(tmp_path / "tmux2.sock", ros_env, height=32)
+    window = "0"
+    try:
+        for command in (f"{ROOT / '.venv/bin/mtaps'} teach --id ''", str(EXE_DIR / "human_teacher")):
+            tmux.type(f"clear; {command}; echo EXIT=$?", "Enter", target=window)
+            assert exit_code(tmux, window) == 2
+            assert "the teacher id is empty" in tmux.screen(window) and "Traceback" not in tmux.screen(window)
+    finally:
+        tmux.close()
 
 
 def test_not_a_terminal_is_a_clear_error(ros_env):

@@ -330,8 +330,9 @@ def take_messages(executor, node):
             return
 
 
-def pending_keys(fd):
-    while (key := terminal.read_key(fd, 0.0)) is not None:
+def pending_keys(fd, node, stop):
+    """The keys typed meanwhile, up to a leave: a terminal that went away reads as 'q' for ever."""
+    while not (node.finished or stop.requested) and (key := terminal.read_key(fd, 0.0)) is not None:
         yield key
 
 
@@ -360,11 +361,11 @@ def run_teacher(teacher_id=None, argv=None):
             executor.add_node(node)
             while not node.finished and not stop.requested:
                 take_messages(executor, node)
-                for key in pending_keys(fd):
+                for key in pending_keys(fd, node, stop):
                     node.on_key(key, time.monotonic())
                 node.mark_drawn(time.monotonic())
                 screen.show(node.screen(time.monotonic(), style))
-                key = terminal.read_key(fd, KEY_POLL_S)
+                key = None if node.finished else terminal.read_key(fd, KEY_POLL_S)
                 if key is not None:
                     node.on_key(key, time.monotonic())
             node.close()
