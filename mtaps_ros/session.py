@@ -221,15 +221,20 @@ def discovered(observer, config):
             and observer.count_publishers("/mtaps/feedback") >= len(config.session_teachers))
 
 
-def spin_until(executor, predicate, timeout):
+class Interrupted(Exception):
+    """The session got SIGINT or SIGTERM; raised from the spin loop, never from the signal handler."""
+
+
+def spin_until(executor, predicate, timeout, stop=None):
+    """Spin until `predicate()` holds or `timeout` passes; Interrupted once `stop` (a StopRequest) is set.
+    The signal only sets a flag: an exception raised inside a handler can land in rclpy's C++ while it
+    takes a message and surface as a pybind11 error instead of stopping the session."""
     deadline = time.monotonic() + timeout
     while not predicate() and time.monotonic() < deadline:
+        if stop is not None and stop.requested:
+            raise Interrupted
         executor.spin_once(timeout_sec=0.05)
     return predicate()
-
-
-def stop_on_sigterm(signum, frame):
-    raise KeyboardInterrupt
 
 
 def run(args):
@@ -238,6 +243,7 @@ def run(args):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
     from mtaps_ros.core.config import ConfigError, load_config
+    from mtaps_ros.nodes.runtime import StopRequest
     try:
         config = load_config(args.config)
     except ConfigError as error:
@@ -247,9 +253,9 @@ def run(args):
     log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     children = Children(log_dir)
-    # Our handlers, not rclpy's: rclpy's would shut the context down under the final spin below.
-    signal.signal(signal.SIGTERM, stop_on_sigterm)     # a killed session still stops its nodes by pid
-    signal.signal(signal.SIGINT, signal.default_int_handler)   # also when started with SIGINT ignored
+    # Our handlers, not rclpy's: rclpy's would shut the context down under the final spin below. A stopped
+    # session still stops its nodes by pid; SIGINT counts also when the session was started with it ignored.
+    stop = StopRequest()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     observer = make_observer(log)
     executor = SingleThreadedExecutor()
@@ -259,24 +265,24 @@ def run(args):
     try:
         for name, argv in node_commands(Path(args.config).resolve(), config, args.record):
             if name == "learner_node" and not spin_until(
-                    executor, lambda: discovered(observer, config) or children.failed(), DISCOVERY_TIMEOUT_S):
+                    executor, lambda: discovered(observer, config) or children.failed(), DISCOVERY_TIMEOUT_S, stop):
                 problem = f"the env and teacher nodes were not discovered within {DISCOVERY_TIMEOUT_S:.0f} s"
                 break
             children.start(name, argv)
             if name == "recorder" and not spin_until(
                     executor, lambda: observer.count_subscribers("/mtaps/transition") >= 2 or children.failed(),
-                    DISCOVERY_TIMEOUT_S):
+                    DISCOVERY_TIMEOUT_S, stop):
                 problem = f"the recorder did not subscribe within {DISCOVERY_TIMEOUT_S:.0f} s"
                 break
         if problem is None:
-            spin_until(executor, lambda: log.complete or children.failed(), args.timeout)
+            spin_until(executor, lambda: log.complete or children.failed(), args.timeout, stop)
             failed = children.failed()
             if failed:
                 problem = f"{failed[0]} exited with code {failed[1]}:\n{children.tail(failed[0])}"
             elif not log.complete:
                 problem = f"the session did not finish {config.episodes} episodes within {args.timeout:.0f} s"
         seconds = time.monotonic() - started
-    except KeyboardInterrupt:
+    except Interrupted:
         problem, seconds = "interrupted", time.monotonic() - started
     finally:
         children.stop_all()
