@@ -23,3 +23,7 @@ ENV_INFO = Topic("/mtaps/env/info", "mtaps_interfaces/msg/EnvInfo", 1, transient
 # by the short names the nodes use
 BY_KEY = {"action": ACTION, "transition": TRANSITION, "feedback": FEEDBACK, "teacher_events": TEACHER_EVENTS,
           "status": STATUS, "env_info": ENV_INFO}
+
+# Every run-time parameter change of a node (nodes/runtime.py LiveParameters), recorded with the session. Not in
+# BY_KEY: the recorder finds it in the graph like an alive topic, and headless runs have no such changes.
+PARAMETER_CHANGES = Topic("/mtaps/parameter_changes", "rcl_interfaces/msg/ParameterEvent", 100, transient_local=True)

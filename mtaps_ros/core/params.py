@@ -1,6 +1,8 @@
 """The one table of every parameter: nodes declare ROS parameters from it, the config loader validates
 files against it. Each entry has what a ParameterDescriptor needs: a type, a description, and either a
-numeric range (min, max; step 0) or a list of choices."""
+numeric range (min, max; step 0) or a list of choices. `live` marks the few a person would tune while a
+session runs (`ros2 param set`), which the node applies from its next step; every other one is read-only
+once the node started, so a set is refused with a reason instead of reporting a change that never happens."""
 from dataclasses import dataclass
 
 # type names as rclpy's Parameter.Type spells them, lower-cased
@@ -17,6 +19,7 @@ class Param:
     min: float = None
     max: float = None
     choices: tuple = None
+    live: bool = False
 
     def allowed(self):
         """The allowed values in words, for error messages."""
@@ -38,8 +41,9 @@ SHARED = (
 ENV_NODE = (
     Param("mode", STRING, "lockstep", "lockstep: step after the teachers' feedback; paced: one action a tick",
           choices=("lockstep", "paced")),
-    Param("feedback_timeout", DOUBLE, 2.0, "seconds a lockstep env waits for present teachers", 0.0, 3600.0),
-    Param("rate", DOUBLE, 2.0, "paced mode: actions applied per second", 0.01, 1000.0),
+    Param("feedback_timeout", DOUBLE, 2.0, "seconds a lockstep env waits for present teachers", 0.0, 3600.0,
+          live=True),
+    Param("rate", DOUBLE, 2.0, "paced mode: actions applied per second", 0.01, 1000.0, live=True),
     Param("episodes", INTEGER, 40, "episodes a session runs", 1, 1_000_000),
 )
 
@@ -47,9 +51,11 @@ LEARNER_NODE = (
     Param("algorithm", STRING, "dm_taps", "dm_taps, or plain Policy Shaping (the naive and single conditions)",
           choices=("dm_taps", "plain")),
     Param("learning_rate", DOUBLE, 0.7, "Q-learning step size (paper: 0.7)", 0.0, 1.0),
-    Param("tau", DOUBLE, 0.1, "Boltzmann temperature of pi_R (the paper is silent)", 1e-6, 1e6),
-    Param("theta", DOUBLE, 0.01, "constant exploration rate: a uniform action with this probability", 0.0, 1.0),
-    Param("confidence", DOUBLE, 1.0, "C, the confidence in the teachers' feedback (paper: 1)", 0.0, 1.0),
+    Param("tau", DOUBLE, 0.1, "Boltzmann temperature of pi_R (the paper is silent)", 1e-6, 1e6, live=True),
+    Param("theta", DOUBLE, 0.01, "constant exploration rate: a uniform action with this probability", 0.0, 1.0,
+          live=True),
+    Param("confidence", DOUBLE, 1.0, "C, the confidence in the teachers' feedback (paper: 1)", 0.0, 1.0,
+          live=True),
     Param("q_init", STRING, "shared", "a teacher's Q_n: the global Q itself (Figure 2) or a copy of it",
           choices=("shared", "copy")),
     Param("f_init", STRING, "fresh", "a teacher's F_n on arrival: zero, or a copy of the global F",
@@ -86,9 +92,9 @@ TEACHER = (
           choices=("left", "right")),
     Param("rows", INTEGER_ARRAY, None, "biased: rows where the bias applies, perfect elsewhere (absent: all)",
           0, 10_000),
-    Param("likelihood", DOUBLE, 0.9, "L: probability of giving feedback on a step", 0.0, 1.0),
+    Param("likelihood", DOUBLE, 0.9, "L: probability of giving feedback on a step", 0.0, 1.0, live=True),
     Param("accuracy", DOUBLE, 1.0, "A: probability that a feedback agrees with the teacher's evaluation",
-          0.0, 1.0),
+          0.0, 1.0, live=True),
     Param("threshold", STRING, "hard", "T(s): hard at max_a AE - margin, or soft (sigmoid)",
           choices=("hard", "soft")),
     Param("margin", DOUBLE, 0.0, "T(s) = max_a AE(s, a) - margin", 0.0, 1e6),

@@ -5,6 +5,7 @@ The teacher id is the node name: `oracle_teacher --ros-args -r __node:=biased_ri
 reads the `biased_right` section of FILE. It announces ARRIVE (with join_episode and leave_episode) once it
 has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode."""
 import sys
+from dataclasses import replace
 
 from rclpy.node import Node
 
@@ -25,7 +26,7 @@ class OracleTeacher(Node):
         self.teacher_id = self.get_name()
         if not qos.is_teacher_id(self.teacher_id):
             raise runtime.BadInput(f"teacher id {self.teacher_id!r}: use letters, digits and '_'")
-        self.p = runtime.declare(self, PARAMS, source)
+        self.p = runtime.declare(self, PARAMS, source, self.on_parameters_set)
         self.teacher = teacher_params(self.p)
         self.model = None               # built from the first EnvInfo
         self.stream = None              # this teacher's random stream, once max_moves is known
@@ -46,6 +47,12 @@ class OracleTeacher(Node):
         self.model = TeacherModel(self.teacher, grid, msg.gamma)
         self.stream = StepStream(self.p["seed"], self.p["trial"], self.teacher_id, msg.max_moves)
         self.presence.arrive(self.teacher.join_episode, self.teacher.leave_episode, self.model.describe())
+
+    def on_parameters_set(self, changed):
+        """likelihood and accuracy set at run time: the model answers the next Action with them."""
+        self.teacher = replace(self.teacher, **changed)
+        if self.model is not None:
+            self.model = TeacherModel(self.teacher, self.model.grid, self.model.gamma)
 
     def leaves_at(self, episode):
         return 0 <= self.teacher.leave_episode <= episode

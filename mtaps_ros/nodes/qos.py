@@ -22,6 +22,7 @@ ALIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reliabi
                    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 
 TOPICS = {key: (topic.name, _profile(topic)) for key, topic in topics.BY_KEY.items()}
+PARAMETER_CHANGES = (topics.PARAMETER_CHANGES.name, _profile(topics.PARAMETER_CHANGES))
 
 
 # A teacher id is a ROS name token: it names the teacher's node and its alive topic.

@@ -1,6 +1,7 @@
 """What every node shares: `--help` listing its parameters, parameters declared from the one table in
-core/params.py (with descriptors and ranges), bad input turned into one clear line and exit code 2 instead of
-a traceback, and a spin loop that ends cleanly on Ctrl-C and SIGTERM so that nodes can save and say LEAVE."""
+core/params.py (with descriptors and ranges; the live ones changeable at run time, every other one read-only),
+bad input turned into one clear line and exit code 2 instead of a traceback, and a spin loop that ends cleanly
+on Ctrl-C and SIGTERM so that nodes can save and say LEAVE."""
 import argparse
 import signal
 import sys
@@ -21,7 +22,8 @@ def params_files(argv):
 
 def help_epilog(params):
     lines = ["parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):"]
-    lines += [f"  {p.name} ({p.allowed()}, default {p.default!r}): {p.description}" for p in params]
+    lines += [f"  {p.name} ({p.allowed()}, default {p.default!r}{', settable while running' if p.live else ''}): "
+              f"{p.description}" for p in params]
     return "\n".join(lines)
 
 
@@ -35,15 +37,15 @@ def parse_command_line(prog, doc, params, argv, configure=None):
     return parser.parse_args(remove_ros_args(argv)[1:])
 
 
-def descriptor(param):
-    """The ParameterDescriptor of a table entry. Doubles take dynamic typing so that `gamma: 1` in a params
-    file is accepted as 1.0, as the config loader does; the loader's check_value enforces the type."""
+def descriptor(param, live=False):
+    """The ParameterDescriptor of a table entry: read-only unless `live`. Doubles take dynamic typing so that
+    `gamma: 1` in a params file is accepted as 1.0, as the config loader does; check_value enforces the type."""
     from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
     from rclpy.parameter import Parameter
     kind = getattr(Parameter.Type, param.type.upper()).value
     described = ParameterDescriptor(name=param.name, type=kind, description=param.description,
                                     additional_constraints=param.allowed(),
-                                    dynamic_typing=param.type == table.DOUBLE)
+                                    dynamic_typing=param.type == table.DOUBLE, read_only=not live)
     if param.min is not None and param.type == table.DOUBLE:
         described.floating_point_range = [FloatingPointRange(from_value=float(param.min),
                                                              to_value=float(param.max), step=0.0)]
@@ -52,9 +54,12 @@ def descriptor(param):
     return described
 
 
-def declare(node, params, source):
+def declare(node, params, source, on_change=None):
     """Declare `params` (core.params.Param) on `node` and return {name: value} checked by the same rules as
-    the config loader; BadInput naming the source, the key and the allowed values otherwise."""
+    the config loader; BadInput naming the source, the key and the allowed values otherwise.
+
+    The live parameters (Param.live) stay settable when the node applies changes: `on_change({name: value})`
+    is then called after every accepted set (see LiveParameters). Without it every parameter is read-only."""
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
     from rclpy.exceptions import ParameterUninitializedException
     from rclpy.parameter import Parameter
@@ -63,7 +68,7 @@ def declare(node, params, source):
     for param in params:
         default = getattr(Parameter.Type, param.type.upper()) if param.default is None else param.default
         try:
-            value = node.declare_parameter(param.name, default, descriptor(param)).value
+            value = node.declare_parameter(param.name, default, descriptor(param, param.live and bool(on_change))).value
         except ParameterUninitializedException:
             value = None
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
@@ -73,7 +78,55 @@ def declare(node, params, source):
                 param, list(value) if param.type.endswith("_array") else value, f"{source}: {param.name}")
         except ConfigError as error:
             raise BadInput(str(error)) from None
+    live = [param for param in params if param.live]
+    if live and on_change:
+        LiveParameters(node, live, on_change)
     return values
+
+
+class LiveParameters:
+    """The run-time side of the live parameters, what `ros2 param set` reaches: a set is checked by the config
+    loader's rules (refused with the reason otherwise), then handed to the node's `on_change`, logged, and
+    published as a ParameterEvent on /mtaps/parameter_changes (transient_local), which the recorder records
+    with the session, so a scored bag shows when a value changed."""
+
+    def __init__(self, node, params, on_change):
+        from rcl_interfaces.msg import ParameterEvent
+        from mtaps_ros.nodes import qos
+        self.node, self.on_change = node, on_change
+        self.params = {param.name: param for param in params}
+        self.changes = node.create_publisher(ParameterEvent, *qos.PARAMETER_CHANGES)
+        node.add_on_set_parameters_callback(self.check)
+        node.add_post_set_parameters_callback(self.apply)
+
+    def checked(self, parameter):
+        """The value of an rclpy Parameter converted as the config loader does (ConfigError if refused)."""
+        from mtaps_ros.core.config import check_value
+        return check_value(self.params[parameter.name], parameter.value, parameter.name)
+
+    def check(self, parameters):
+        from rcl_interfaces.msg import SetParametersResult
+        from mtaps_ros.core.config import ConfigError
+        for parameter in parameters:
+            if parameter.name in self.params:
+                try:
+                    self.checked(parameter)
+                except ConfigError as error:
+                    return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def apply(self, parameters):
+        from rcl_interfaces.msg import ParameterEvent
+        changed = {p.name: self.checked(p) for p in parameters if p.name in self.params}
+        if not changed:
+            return
+        self.on_change(changed)
+        self.node.get_logger().info("set " + ", ".join(f"{name} = {value!r}" for name, value in changed.items())
+                                    + ": in effect from the next step")
+        event = ParameterEvent(node=self.node.get_fully_qualified_name(),
+                               changed_parameters=[p.to_parameter_msg() for p in parameters if p.name in changed])
+        event.stamp = self.node.get_clock().now().to_msg()
+        self.changes.publish(event)
 
 
 class StopRequest:
