@@ -23,7 +23,7 @@ TIMEOUT_CHECK_PERIOD_S = 0.01
 class EnvNode(Node):
     def __init__(self, source):
         super().__init__("env_node")
-        self.p = runtime.declare(self, PARAMS, source)
+        self.p = runtime.declare(self, PARAMS, source, self.on_parameters_set)
         relative_to = source if source.endswith((".yaml", ".yml")) else None
         try:
             self.grid = load_map(resolve_map(self.p["map"], relative_to))
@@ -40,9 +40,15 @@ class EnvNode(Node):
         qos.subscription(self, Action, "action", self.on_action)
         qos.subscription(self, Feedback, "feedback", self.on_feedback)
         lockstep = self.p["mode"] == "lockstep"
-        self.create_timer(TIMEOUT_CHECK_PERIOD_S if lockstep else 1.0 / self.p["rate"],
-                          self.on_timeout_check if lockstep else self.on_tick)
+        self.tick = self.create_timer(TIMEOUT_CHECK_PERIOD_S if lockstep else 1.0 / self.p["rate"],
+                                      self.on_timeout_check if lockstep else self.on_tick)
         self.publish_info()
+
+    def on_parameters_set(self, changed):
+        """rate and feedback_timeout set at run time (runtime.LiveParameters): the next tick, the next wait."""
+        self.p.update(changed)
+        if "rate" in changed and self.p["mode"] == "paced":
+            self.tick.timer_period_ns = round(1e9 / self.p["rate"])
 
     def publish_info(self):
         grid, gamma = self.grid, self.p["gamma"]

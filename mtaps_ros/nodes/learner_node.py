@@ -8,6 +8,7 @@ import os
 import statistics
 import sys
 import time
+from dataclasses import replace
 
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -33,7 +34,7 @@ LIVELINESS_MATCH_TIMEOUT_S = 3.0
 class LearnerNode(Node):
     def __init__(self, source):
         super().__init__("learner_node")
-        self.p = runtime.declare(self, PARAMS, source)
+        self.p = runtime.declare(self, PARAMS, source, self.on_parameters_set)
         self.source = source
         self.learner_params = learner_params({k: self.p[k] for k in LEARNER_KEYS}, self.p["gamma"])
         self.waiting_for = list(self.p["wait_for_teachers"] or [])
@@ -62,6 +63,12 @@ class LearnerNode(Node):
         self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
         qos.subscription(self, Feedback, "feedback", self.on_feedback)
         self.subscriber_poll = self.create_timer(SUBSCRIBER_POLL_S, self.start_if_ready)
+
+    def on_parameters_set(self, changed):
+        """theta, tau and confidence set at run time (runtime.LiveParameters): the next action uses them."""
+        self.learner_params = replace(self.learner_params, **changed)
+        if self.learner is not None:
+            self.learner.params = self.learner_params
 
     def now(self):
         return self.get_clock().now().to_msg()
