@@ -32,21 +32,27 @@ def configure(parser):
                                                       "temporary folder, kept only when the session fails)")
 
 
+def recorder_command(record_dir):
+    return "recorder", [EXE_DIR / "recorder", "--ros-args", "-p", f"output:={record_dir}"]
+
+
+def learner_command(config_path, teachers, recording):
+    """The learner waits for the ARRIVE of `teachers` and for its status subscribers: this session's observer,
+    and the recorder when `recording`."""
+    wait = ["-p", f"wait_for_teachers:=[{', '.join(teachers)}]"] if teachers else []
+    return "learner_node", [EXE_DIR / "learner_node", "--ros-args", "--params-file", str(config_path), *wait,
+                            "-p", f"wait_for_subscribers:={2 if recording else 1}"]
+
+
 def node_commands(config_path, config, record_dir=None):
     """[(name, argv)] of the session's processes in start order: the recorder first so it misses nothing,
     the learner last, because it starts the first episode as soon as its teachers have arrived."""
     ros_args = ["--ros-args", "--params-file", str(config_path)]
-    teachers = list(config.session_teachers)
-    commands = []
-    if record_dir:
-        commands.append(("recorder", [EXE_DIR / "recorder", "--ros-args", "-p", f"output:={record_dir}"]))
+    commands = [recorder_command(record_dir)] if record_dir else []
     commands.append(("env_node", [EXE_DIR / "env_node", *ros_args, "-p", f"episodes:={config.episodes}"]))
     commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}"])
-                 for teacher in teachers]
-    wait = ["-p", f"wait_for_teachers:=[{', '.join(teachers)}]"] if teachers else []
-    observers = 2 if record_dir else 1        # this session's observer, and the recorder
-    commands.append(("learner_node", [EXE_DIR / "learner_node", *ros_args, *wait,
-                                      "-p", f"wait_for_subscribers:={observers}"]))
+                 for teacher in config.session_teachers]
+    commands.append(learner_command(config_path, list(config.session_teachers), bool(record_dir)))
     return commands
 
 
@@ -178,16 +184,23 @@ def make_observer(log, context=None):
 
 
 class Children:
-    """The session's processes, each logging to its own file, stopped by pid."""
+    """The session's processes, each logging to its own file (a restart appends to it), stopped by pid."""
 
     def __init__(self, log_dir):
         self.log_dir = Path(log_dir)
         self.procs = {}
+        self.commands = {}
+        self.reported = set()       # processes whose end was already handed out by ended()
 
     def start(self, name, argv):
-        log = open(self.log_dir / f"{name}.log", "w")
+        log = open(self.log_dir / f"{name}.log", "a")
+        self.commands[name] = argv
+        self.reported.discard(name)
         self.procs[name] = subprocess.Popen([str(a) for a in argv], stdin=subprocess.DEVNULL, stdout=log,
                                             stderr=subprocess.STDOUT, start_new_session=True)
+
+    def running(self, name):
+        return name in self.procs and self.procs[name].poll() is None
 
     def failed(self):
         """(name, exit code) of a process that ended with an error, else None (a teacher's exit 0 is a LEAVE)."""
@@ -196,6 +209,13 @@ class Children:
             if code not in (None, 0) or (code == 0 and name in ("env_node", "learner_node", "recorder")):
                 return name, code
         return None
+
+    def ended(self):
+        """[(name, exit code)] of the processes that ended since the last call."""
+        done = [(name, proc.poll()) for name, proc in self.procs.items()
+                if name not in self.reported and proc.poll() is not None]
+        self.reported.update(name for name, _ in done)
+        return done
 
     def stop_all(self):
         for name in stop_order(list(self.procs)):
@@ -212,6 +232,128 @@ class Children:
         return "\n".join((self.log_dir / f"{name}.log").read_text(errors="replace").splitlines()[-lines:])
 
 
+def exit_text(code):
+    return f"killed by signal {-code}" if code < 0 else f"exit code {code}"
+
+
+class Supervisor:
+    """What `mtaps session` does when one of its nodes ends while the session runs, as launch does with
+    respawn, so that one dead process costs at most what it held:
+    - a teacher that dies (any end but exit 0, its LEAVE) goes down the learner's LOST path and the session
+      goes on; should the learner not declare it LOST within LOST_FALLBACK_S (its heartbeat was never
+      matched), the session sends the LEAVE the teacher could not send;
+    - a dead recorder is reported and restarted into the next bag part (DIR_part1, ...); the dead part is
+      repaired at the end; on a full disk, or when it cannot open its bag, recording stops and the session
+      goes on;
+    - a dead env or learner is restarted once (the learner waiting only for the teachers still running) and
+      must resume the session, a Transition at the episode it reached, within RESUME_TIMEOUT_S; otherwise the
+      session stops with `problem` set, and the usual stop saves what the learner holds."""
+
+    RESUME_TIMEOUT_S = 15.0
+    RECORDER_RESTARTS = 3
+    MIN_FREE_BYTES = 1 << 20        # below this the recorder's disk counts as full
+    FINISH_GRACE_S = 5.0            # an env or learner that ended by itself: time for the session's last status
+    LOST_FALLBACK_S = 3.0
+
+    def __init__(self, children, log, config_path, config, record_dir=None, send_leave=None):
+        self.children, self.log, self.config, self.send_leave = children, log, config, send_leave
+        self.dead_teachers = {}     # teacher id -> (events seen at its death, when the session sends its LEAVE)
+        self.config_path, self.record_dir = config_path, record_dir
+        self.notes = []             # one line per thing that happened, printed as it happens
+        self.problem = None         # why the session must stop, once it must
+        self.restarted = set()
+        self.resuming = None        # (name, episode, transitions seen before, deadline)
+        self.bag_parts = [record_dir] if record_dir else []
+        self.dead_parts = []
+        self.finish_deadline = None
+
+    def note(self, text):
+        self.notes.append(text)
+        print(f"mtaps session: {text}", file=sys.stderr, flush=True)
+
+    def must_stop(self):
+        """Handle every process that ended since the last call; True once the session has to stop."""
+        for name, code in self.children.ended():
+            if name == "recorder":
+                self.recorder_ended(code)
+            elif name in ("env_node", "learner_node"):
+                self.stepper_ended(name, code)
+            elif code != 0:
+                self.note(f"teacher {name} died ({exit_text(code)}): the learner declares it LOST, the session "
+                          "goes on")
+                self.dead_teachers[name] = (len(self.log.events), time.monotonic() + self.LOST_FALLBACK_S)
+        self.check_lost()
+        self.check_resumed()
+        if self.finish_deadline is not None and time.monotonic() > self.finish_deadline and not self.log.complete:
+            self.problem = self.problem or "a node ended before the session's last episode"
+        return self.problem is not None
+
+    def recorder_ended(self, code):
+        bag = self.bag_parts[-1]
+        self.dead_parts.append(bag)
+        free = shutil.disk_usage(Path(bag).resolve().parent).free
+        last_line = self.children.tail("recorder", 1)
+        if free < self.MIN_FREE_BYTES:
+            self.note(f"recording stopped: the disk of {bag} is full ({free} bytes free); the session goes on")
+        elif code == 2 or len(self.bag_parts) > self.RECORDER_RESTARTS:
+            self.note(f"recording stopped: the recorder of {bag} ended ({exit_text(code)}): {last_line}")
+        else:
+            part = f"{self.record_dir}_part{len(self.bag_parts)}"
+            self.bag_parts.append(part)
+            self.children.start(*recorder_command(part))
+            self.note(f"the recorder of {bag} died ({exit_text(code)}): recording goes on into {part}")
+
+    def stepper_ended(self, name, code):
+        if code == 0:
+            self.finish_deadline = time.monotonic() + self.FINISH_GRACE_S
+            return
+        if name in self.restarted:
+            self.problem = f"{name} died again ({exit_text(code)}) after its restart: the session stops"
+            return
+        self.restarted.add(name)
+        episode = self.log.transitions[-1]["episode"] if self.log.transitions else 0
+        argv = self.children.commands[name]
+        if name == "learner_node":
+            teachers = [t for t in self.config.session_teachers if self.children.running(t)]
+            argv = learner_command(self.config_path, teachers, bool(self.bag_parts))[1]
+        self.children.start(name, argv)
+        self.resuming = (name, episode, len(self.log.transitions), time.monotonic() + self.RESUME_TIMEOUT_S)
+        self.note(f"{name} died ({exit_text(code)}) at episode {episode}: restarted once to resume from the "
+                  "saved state")
+
+    def check_lost(self):
+        for teacher_id, (seen, deadline) in list(self.dead_teachers.items()):
+            if any(e["teacher_id"] == teacher_id and e["kind"] != "ARRIVE" for e in self.log.events[seen:]):
+                del self.dead_teachers[teacher_id]
+            elif time.monotonic() > deadline and self.send_leave:
+                del self.dead_teachers[teacher_id]
+                episode = self.log.transitions[-1]["episode"] if self.log.transitions else 0
+                self.send_leave(teacher_id, episode)
+                self.note(f"the learner did not declare {teacher_id} lost within {self.LOST_FALLBACK_S:.0f} s: "
+                          f"the session sent its LEAVE at episode {episode}")
+
+    def check_resumed(self):
+        if self.resuming is None:
+            return
+        name, episode, seen, deadline = self.resuming
+        if any(row["episode"] >= episode for row in self.log.transitions[seen:]):
+            self.resuming = None
+            self.note(f"{name} restarted: the session resumed at episode {episode}")
+        elif time.monotonic() > deadline:
+            self.problem = (f"{name} was restarted but the session did not resume at episode {episode} within "
+                            f"{self.RESUME_TIMEOUT_S:.0f} s: stopping, with what the learner holds saved")
+
+    def repair_dead_parts(self):
+        """Close the bag parts of recorders that died: `mtaps recover` on each."""
+        from mtaps_ros.bag.reader import BagReadError
+        from mtaps_ros.bag.recover import recover
+        for bag in self.dead_parts:
+            try:
+                self.note(recover(bag).report().splitlines()[0])
+            except (BagReadError, OSError) as error:
+                self.note(f"{bag}: not repaired ({error}); run `mtaps recover {bag}` once there is room")
+
+
 def discovered(observer, config):
     """The observer sees the env's and every teacher's publishers. Until then it would miss their first
     messages (a participant discovers one started after it only at its next announcement: see
@@ -219,6 +361,22 @@ def discovered(observer, config):
     itself until its status has the observer (and recorder) as subscribers."""
     return (observer.count_publishers("/mtaps/transition") >= 1
             and observer.count_publishers("/mtaps/feedback") >= len(config.session_teachers))
+
+
+def leave_sender(node):
+    """send_leave(teacher_id, episode): a LEAVE on behalf of a teacher whose process died."""
+    from mtaps_interfaces.msg import TeacherEvent
+    from mtaps_ros.nodes import convert, qos
+    events = qos.publisher(node, TeacherEvent, "teacher_events")
+    return lambda teacher_id, episode: events.publish(convert.teacher_event(
+        teacher_id, TeacherEvent.LEAVE, episode, node.get_clock().now().to_msg(),
+        description="sent by mtaps session: the teacher's process died"))
+
+
+def start_problem(children, otherwise):
+    """Why the session could not start: a node that ended (its log's tail), else `otherwise`."""
+    failed = children.failed()
+    return f"{failed[0]} ended ({exit_text(failed[1])}):\n{children.tail(failed[0])}" if failed else otherwise
 
 
 class Interrupted(Exception):
@@ -261,24 +419,26 @@ def run(args):
     executor = SingleThreadedExecutor()
     executor.add_node(observer)
     started = time.monotonic()
-    problem = None
+    problem, supervisor = None, None
     try:
-        for name, argv in node_commands(Path(args.config).resolve(), config, args.record):
+        config_path = Path(args.config).resolve()
+        for name, argv in node_commands(config_path, config, args.record):
             if name == "learner_node" and not spin_until(
                     executor, lambda: discovered(observer, config) or children.failed(), DISCOVERY_TIMEOUT_S, stop):
-                problem = f"the env and teacher nodes were not discovered within {DISCOVERY_TIMEOUT_S:.0f} s"
+                problem = start_problem(children, f"the env and teacher nodes were not discovered within "
+                                                  f"{DISCOVERY_TIMEOUT_S:.0f} s")
                 break
             children.start(name, argv)
             if name == "recorder" and not spin_until(
                     executor, lambda: observer.count_subscribers("/mtaps/transition") >= 2 or children.failed(),
                     DISCOVERY_TIMEOUT_S, stop):
-                problem = f"the recorder did not subscribe within {DISCOVERY_TIMEOUT_S:.0f} s"
+                problem = start_problem(children, f"the recorder did not subscribe within {DISCOVERY_TIMEOUT_S:.0f} s")
                 break
         if problem is None:
-            spin_until(executor, lambda: log.complete or children.failed(), args.timeout, stop)
-            failed = children.failed()
-            if failed:
-                problem = f"{failed[0]} exited with code {failed[1]}:\n{children.tail(failed[0])}"
+            supervisor = Supervisor(children, log, config_path, config, args.record, leave_sender(observer))
+            spin_until(executor, lambda: log.complete or supervisor.must_stop(), args.timeout, stop)
+            if supervisor.problem:
+                problem = supervisor.problem
             elif not log.complete:
                 problem = f"the session did not finish {config.episodes} episodes within {args.timeout:.0f} s"
         seconds = time.monotonic() - started
@@ -289,6 +449,8 @@ def run(args):
         spin_until(executor, lambda: False, 0.2)        # the teachers' LEAVE and last status
         observer.destroy_node()
         rclpy.try_shutdown()
+        if supervisor is not None:
+            supervisor.repair_dead_parts()
     print(f"session {args.config}: " + log.summary(seconds))
     if args.json:
         Path(args.json).write_text(json.dumps(log.to_json()) + "\n")
