@@ -15,11 +15,18 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mtaps_ros.nodes.runtime import StopRequest, shown
+
 EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
 EVENT_NAMES = {0: "ARRIVE", 1: "LEAVE", 2: "LOST"}
 FEEDBACK_NAMES = {1: "positive", -1: "negative", 0: "abstain"}
 STOP_TIMEOUT_S = 5.0
 DISCOVERY_TIMEOUT_S = 20.0
+ID_SHOWN = 40       # characters of a teacher id (which comes from a message) in the summary
+
+
+def shown_id(teacher_id):
+    return shown(teacher_id, ID_SHOWN, 3 * ID_SHOWN)
 
 
 def configure(parser):
@@ -122,19 +129,19 @@ class SessionLog:
                  "episode  steps  reward  teachers"]
         for episode, reward in zip(sorted(steps_by_episode), self.rewards()):
             lines.append(f"{episode:7d}  {steps_by_episode[episode]:5d}  {reward:6.1f}  "
-                         f"{', '.join(sorted(teachers_by_episode[episode])) or '-'}")
+                         f"{', '.join(map(shown_id, sorted(teachers_by_episode[episode]))) or '-'}")
         lines += ["", "teachers seen:"]
         for event in self.events:
             extra = f", leaves at {event['leave_episode']}" if event["kind"] == "ARRIVE" and event["leave_episode"] else ""
-            lines.append(f"  {event['teacher_id']}: {event['kind']} at episode {event['episode']}{extra}")
-        counts_by_teacher = sorted(self.feedback_counts().items())
+            lines.append(f"  {shown_id(event['teacher_id'])}: {event['kind']} at episode {event['episode']}{extra}")
+        counts_by_teacher = [(shown_id(teacher), counts) for teacher, counts in sorted(self.feedback_counts().items())]
         width = max([len("teacher")] + [len(teacher) for teacher, _ in counts_by_teacher])
         lines += ["", "feedback:", f"  {'teacher':<{width}}  positive  negative  abstain"]
         for teacher, counts in counts_by_teacher:
             lines.append(f"  {teacher:<{width}}  {counts['positive']:8d}  {counts['negative']:8d}  "
                          f"{counts['abstain']:7d}")
         if self.status and self.status["merged_teacher_ids"]:
-            weights = ", ".join(f"{t} {w:+.3f}" for t, w in zip(self.status["merged_teacher_ids"],
+            weights = ", ".join(f"{shown_id(t)} {w:+.3f}" for t, w in zip(self.status["merged_teacher_ids"],
                                                                 self.status["merged_weights"]))
             lines += ["", f"merged (w_n): {weights}"]
         return "\n".join(lines)
@@ -401,11 +408,10 @@ def run(args):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
     from mtaps_ros.core.config import ConfigError, load_config
-    from mtaps_ros.nodes.runtime import StopRequest
     try:
         config = load_config(args.config)
     except ConfigError as error:
-        print(f"mtaps session: {error}", file=sys.stderr)
+        print(f"mtaps session: {shown(error)}", file=sys.stderr)
         return 2
     log = SessionLog(config.episodes)
     log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")

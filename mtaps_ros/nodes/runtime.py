@@ -3,12 +3,21 @@ core/params.py (with descriptors and ranges; the live ones changeable at run tim
 bad input turned into one clear line and exit code 2 instead of a traceback, and a spin loop that ends cleanly
 on Ctrl-C and SIGTERM so that nodes can save and say LEAVE."""
 import argparse
+import re
 import signal
 import sys
+from pathlib import Path
+
+import yaml
 
 from mtaps_ros.core import params as table
 
 EXIT_BAD_INPUT = 2
+# How much of a text from a message, a file or a command line may reach a terminal or a log: per word, per line.
+SHOWN_WORD, SHOWN_LINE = 120, 1000
+# The --params-file arguments of this process, once parse_command_line has seen them: the unknown-key check
+# needs their wildcard sections, which rclpy merges with the node's own.
+_PARAMS_FILES = []
 
 
 class BadInput(Exception):
@@ -20,6 +29,56 @@ def params_files(argv):
     return [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
 
 
+def shown(text, word_limit=SHOWN_WORD, limit=SHOWN_LINE):
+    """`text` as it may reach a terminal or a log: control characters replaced, any word (a path, an id: they
+    can be 100 kB) longer than `word_limit` cut in the middle saying how long it was, and the whole at most
+    about `limit` characters."""
+    from mtaps_ros.nodes.terminal import sanitise
+    text = re.sub(rf"\S{{{word_limit + 1},}}", lambda word: _cut(word.group(), word_limit), sanitise(text))
+    return _cut(text, limit)
+
+
+def _cut(text, limit):
+    return text if len(text) <= limit else f"{text[:limit // 2]}...({len(text)} characters)...{text[-limit // 4:]}"
+
+
+def read_params_file(path):
+    """The YAML mapping of a --params-file; BadInput naming it when it cannot be read (rcl's own error is a
+    traceback)."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except OSError as error:
+        raise BadInput(f"{path}: cannot read the parameters file ({error.strerror})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise BadInput(f"{path}: not valid YAML ({str(error).splitlines()[0]})") from None
+    if not isinstance(document, dict):
+        raise BadInput(f"{path}: a parameters file is a mapping of node sections")
+    return document
+
+
+def wildcard_keys(files):
+    """The parameter names set by the wildcard sections (`/**`) of `files`: rclpy hands them to every node."""
+    keys = set()
+    for path in files:
+        for section, body in read_params_file(path).items():
+            if "*" in str(section) and isinstance(body, dict) and isinstance(body.get("ros__parameters"), dict):
+                keys.update(body["ros__parameters"])
+    return keys
+
+
+def refuse_unknown_keys(node, params, source):
+    """BadInput for a parameter given to this node (its own section, or -p) that it does not declare; a
+    wildcard section may set any key of core/params.py, since it serves every node. rclpy keeps what it was
+    given only in the node's _parameter_overrides, and ignores what is never declared."""
+    known_anywhere = {param.name for group in table.GROUPS.values() for param in group}
+    shared = wildcard_keys(_PARAMS_FILES) & known_anywhere
+    unknown = sorted(name for name in node._parameter_overrides
+                     if not node.has_parameter(name) and name not in shared)
+    if unknown:
+        raise BadInput(f"{source}: {node.get_name()}: unknown key {unknown[0]!r}; known keys: "
+                       f"{', '.join(param.name for param in params)}")
+
+
 def help_epilog(params):
     lines = ["parameters (set with --ros-args -p NAME:=VALUE or --params-file FILE):"]
     lines += [f"  {p.name} ({p.allowed()}, default {p.default!r}{', settable while running' if p.live else ''}): "
@@ -28,13 +87,33 @@ def help_epilog(params):
 
 
 def parse_command_line(prog, doc, params, argv, configure=None):
-    """argparse over the non-ROS arguments: --help prints the docstring and the parameter table."""
+    """argparse over the non-ROS arguments: --help prints the docstring and the parameter table. A params
+    file that cannot be read, or ROS arguments rcl cannot parse, is one line and exit 2 (SystemExit)."""
     from rclpy.utilities import remove_ros_args
     parser = argparse.ArgumentParser(prog=prog, description=doc, epilog=help_epilog(params),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     if configure:
         configure(parser)
-    return parser.parse_args(remove_ros_args(argv)[1:])
+    _PARAMS_FILES[:] = params_files(argv)
+    try:
+        for path in _PARAMS_FILES:
+            read_params_file(path)
+        arguments = remove_ros_args(argv)[1:]
+    except BadInput as error:
+        exit_bad_input(prog, error)
+    except RuntimeError as error:       # rcl's RCLInvalidROSArgsError
+        exit_bad_input(prog, rcl_error_line(error))
+    return parser.parse_args(arguments)
+
+
+def rcl_error_line(error):
+    """rcl's message without the C source locations it appends."""
+    return str(error).split(", at /")[0]
+
+
+def exit_bad_input(prog, error):
+    print(f"{prog}: {shown(error)}", file=sys.stderr)
+    raise SystemExit(EXIT_BAD_INPUT)
 
 
 def descriptor(param, live=False):
@@ -78,6 +157,7 @@ def declare(node, params, source, on_change=None):
                 param, list(value) if param.type.endswith("_array") else value, f"{source}: {param.name}")
         except ConfigError as error:
             raise BadInput(str(error)) from None
+    refuse_unknown_keys(node, params, source)
     live = [param for param in params if param.live]
     if live and on_change:
         LiveParameters(node, live, on_change)
@@ -154,7 +234,11 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
     options = parse_command_line(prog, doc, params, argv, configure)
     source = ", ".join(params_files(argv)) or "parameters"
     # Our own handlers: rclpy's would shut the context down before close() could publish LEAVE.
-    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as error:       # rcl's RCLError, e.g. for a params file rcl cannot type
+        print(f"{prog}: {shown(rcl_error_line(error))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     stop = StopRequest()
     node = None
     try:
@@ -165,7 +249,7 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
             executor.spin_once(timeout_sec=0.1)
         return 0
     except BadInput as error:
-        print(f"{prog}: {error}", file=sys.stderr)
+        print(f"{prog}: {shown(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     finally:
         if node is not None:
