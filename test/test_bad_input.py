@@ -77,3 +77,10 @@ def test_the_summary_cleans_and_shortens_ids_from_messages():
     assert "\x1b" not in summary and "\x07" not in summary
     assert max(map(len, summary.splitlines())) < 120
     assert summary.count("(100014 characters)") == 3
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_help_names_the_types_in_words(ros_env, node):
+    done = run(ros_env, EXE_DIR / node, "--help")
+    assert done.returncode == 0
+    assert " a integer" not in done.stdout and "_array" not in done.stdout

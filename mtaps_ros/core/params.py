@@ -8,6 +8,8 @@ from dataclasses import dataclass
 # type names as rclpy's Parameter.Type spells them, lower-cased
 BOOL, INTEGER, DOUBLE, STRING = "bool", "integer", "double", "string"
 INTEGER_ARRAY, STRING_ARRAY, MAPPING = "integer_array", "string_array", "mapping"
+TYPE_WORDS = {BOOL: "a bool", INTEGER: "an integer", DOUBLE: "a double", STRING: "a string",
+              INTEGER_ARRAY: "a list of integers", STRING_ARRAY: "a list of strings", MAPPING: "a mapping"}
 
 
 @dataclass(frozen=True)
@@ -26,8 +28,8 @@ class Param:
         if self.choices is not None:
             return "one of " + ", ".join(map(str, self.choices))
         if self.min is not None:
-            return f"a {self.type} in [{self.min}, {self.max}]"
-        return f"a {self.type}"
+            return f"{TYPE_WORDS[self.type]} in [{self.min}, {self.max}]"
+        return TYPE_WORDS[self.type]
 
 
 SHARED = (
