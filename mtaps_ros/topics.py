@@ -19,6 +19,7 @@ FEEDBACK = Topic("/mtaps/feedback", "mtaps_interfaces/msg/Feedback", 100)
 TEACHER_EVENTS = Topic("/mtaps/teacher_events", "mtaps_interfaces/msg/TeacherEvent", 100, transient_local=True)
 STATUS = Topic("/mtaps/learner/status", "mtaps_interfaces/msg/LearnerStatus", 10)
 ENV_INFO = Topic("/mtaps/env/info", "mtaps_interfaces/msg/EnvInfo", 1, transient_local=True)
+ENV_STATE = Topic("/mtaps/env/state", "mtaps_interfaces/msg/EnvState", 1, transient_local=True)
 
 # by the short names the nodes use
 BY_KEY = {"action": ACTION, "transition": TRANSITION, "feedback": FEEDBACK, "teacher_events": TEACHER_EVENTS,

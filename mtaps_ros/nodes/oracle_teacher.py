@@ -3,80 +3,46 @@ that judges every Action naming it, from its own seeded random stream, as the he
 
 The teacher id is the node name: `oracle_teacher --ros-args -r __node:=biased_right --params-file FILE`
 reads the `biased_right` section of FILE. It announces ARRIVE (with join_episode and leave_episode) once it
-has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode."""
+has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode or ends.
+likelihood and accuracy can be set while it runs (`ros2 param set`)."""
 import sys
 from dataclasses import replace
 
-from rclpy.node import Node
-
 from mtaps_ros.core import params as table
-from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.core.teachers import TeacherModel, teacher_params
-from mtaps_ros.nodes import qos, runtime
-from mtaps_ros.nodes.presence import Presence
+from mtaps_ros.nodes import runtime
 from mtaps_ros.nodes.streams import StepStream
-from mtaps_interfaces.msg import Action, EnvInfo, Feedback
+from mtaps_ros.nodes.teacher import TeacherNode
 
 PARAMS = table.SHARED + table.TEACHER
 
 
-class OracleTeacher(Node):
+class OracleTeacher(TeacherNode):
     def __init__(self, source):
         super().__init__("oracle_teacher")
-        self.teacher_id = self.get_name()
-        if not qos.is_teacher_id(self.teacher_id):
-            raise runtime.BadInput(f"teacher id {self.teacher_id!r}: use letters, digits and '_'")
         self.p = runtime.declare(self, PARAMS, source, self.on_parameters_set)
         self.teacher = teacher_params(self.p)
-        self.model = None               # built from the first EnvInfo
+        self.join_episode, self.leave_episode = self.teacher.join_episode, self.teacher.leave_episode
+        self.episode = self.join_episode
+        self.model = None               # built once the map is known
         self.stream = None              # this teacher's random stream, once max_moves is known
-        self.episode = self.teacher.join_episode
-        self.finished = False
-        self.presence = Presence(self, self.teacher_id)
-        self.feedback = qos.publisher(self, Feedback, "feedback")
-        qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
-        qos.subscription(self, Action, "action", self.on_action)
 
-    def on_env_info(self, msg):
-        if self.model is not None:
-            return
-        try:
-            grid = parse_map(msg.map_text, name=msg.map_name, source="/mtaps/env/info")
-        except MapError as error:
-            raise runtime.BadInput(str(error)) from None
-        self.model = TeacherModel(self.teacher, grid, msg.gamma)
-        self.stream = StepStream(self.p["seed"], self.p["trial"], self.teacher_id, msg.max_moves)
-        self.presence.arrive(self.teacher.join_episode, self.teacher.leave_episode, self.model.describe())
+    def on_map(self):
+        self.model = TeacherModel(self.teacher, self.grid, self.gamma)
+        self.stream = StepStream(self.p["seed"], self.p["trial"], self.teacher_id, self.max_moves)
+
+    def describe(self):
+        return self.model.describe()
+
+    def respond(self, state, action):
+        uniforms = self.stream.row(self.episode, self.step)[None]
+        return self.model.respond([state], [action], self.episode, uniforms)[0]
 
     def on_parameters_set(self, changed):
         """likelihood and accuracy set at run time: the model answers the next Action with them."""
         self.teacher = replace(self.teacher, **changed)
         if self.model is not None:
-            self.model = TeacherModel(self.teacher, self.model.grid, self.model.gamma)
-
-    def leaves_at(self, episode):
-        return 0 <= self.teacher.leave_episode <= episode
-
-    def on_action(self, msg):
-        if self.model is None or self.finished:
-            return
-        self.episode = max(self.episode, msg.episode)
-        if self.leaves_at(msg.episode):
-            self.presence.leave(self.teacher.leave_episode)
-            self.finished = True
-            return
-        if self.teacher_id not in msg.present_teachers:
-            return
-        value = int(self.model.respond([msg.state], [msg.action], msg.episode,
-                                       self.stream.row(msg.episode, msg.step)[None])[0])
-        reply = Feedback(teacher_id=self.teacher_id, episode=msg.episode, step=msg.step, state=msg.state,
-                         action=msg.action, value=value)
-        reply.header.stamp = self.get_clock().now().to_msg()
-        self.feedback.publish(reply)
-
-    def close(self):
-        """Stopped before its leave episode (Ctrl-C, SIGTERM, the session ending): say LEAVE now."""
-        self.presence.leave(self.episode)
+            self.model = TeacherModel(self.teacher, self.grid, self.gamma)
 
 
 def main(argv=None):

@@ -23,6 +23,8 @@ ALIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reliabi
 
 TOPICS = {key: (topic.name, _profile(topic)) for key, topic in topics.BY_KEY.items()}
 PARAMETER_CHANGES = (topics.PARAMETER_CHANGES.name, _profile(topics.PARAMETER_CHANGES))
+# The teachers' view of the env's phase until env_state joins topics.BY_KEY with the env publishing it.
+ENV_STATE = (topics.ENV_STATE.name, _profile(topics.ENV_STATE))
 
 
 # A teacher id is a ROS name token: it names the teacher's node and its alive topic.
