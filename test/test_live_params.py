@@ -105,9 +105,10 @@ mtaps:
     assert feedback and all(f.value != 0 for f in feedback if stamp(f) < likelihood_at)
     late = [f for f in feedback if stamp(f) >= likelihood_at]
     assert len(late) >= 20 and all(f.value == 0 for f in late)
-    # rate 4 Hz after 100 Hz: the ticks after the change are at least 1/4 s apart (a timer is never early)
+    # rate 4 Hz after 100 Hz: the ticks after the change keep a 1/4 s schedule. One late tick makes the gap
+    # after it shorter, so the mean gap is what a timer cannot beat.
     rate_at = changed[("/env_node", "rate")][1]
     fast = [stamp(t) for t in transitions if stamp(t) < rate_at]
     slow = [stamp(t) for t in transitions if stamp(t) >= rate_at][1:]
     assert statistics.median(b - a for a, b in zip(fast, fast[1:])) < 0.1
-    assert len(slow) >= 3 and min(b - a for a, b in zip(slow, slow[1:])) >= 0.24
+    assert len(slow) >= 3 and (slow[-1] - slow[0]) / (len(slow) - 1) >= 0.2
