@@ -22,6 +22,8 @@ EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
 EVENT_NAMES = {0: "ARRIVE", 1: "LEAVE", 2: "LOST"}
 FEEDBACK_NAMES = {1: "positive", -1: "negative", 0: "abstain"}
 STOP_TIMEOUT_S = 5.0
+# At the session's end the teachers leave on the env's FINISHED; only those still running after this are stopped.
+TEACHERS_LEAVE_S = 5.0
 DISCOVERY_TIMEOUT_S = 20.0
 ID_SHOWN = 40       # characters of a teacher id (which comes from a message) in the summary
 
@@ -64,10 +66,16 @@ def node_commands(config_path, config, record_dir=None):
     return commands
 
 
+NON_TEACHERS = ("env_node", "learner_node", "recorder")
+
+
+def teacher_names(names):
+    return [n for n in names if n not in NON_TEACHERS]
+
+
 def stop_order(names):
     """Teachers first (their LEAVE reaches the learner, which merges and saves), then env, learner, recorder."""
-    last = ("env_node", "learner_node", "recorder")
-    return [n for n in names if n not in last] + [n for n in last if n in names]
+    return teacher_names(names) + [n for n in NON_TEACHERS if n in names]
 
 
 @dataclass
@@ -448,6 +456,9 @@ def run(args):
         if problem is None:
             supervisor = Supervisor(children, log, config_path, config, args.record, leave_sender(observer))
             spin_until(executor, lambda: log.complete or supervisor.must_stop(), args.timeout, stop)
+            if log.complete:    # the env's FINISHED reaches the teachers: each says LEAVE and exits by itself
+                spin_until(executor, lambda: not any(map(children.running, teacher_names(children.procs))),
+                           TEACHERS_LEAVE_S, stop)
             if supervisor.problem:
                 problem = supervisor.problem
             elif not log.complete:

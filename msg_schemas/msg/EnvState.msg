@@ -7,11 +7,12 @@ uint8 PAUSED=1
 uint8 FINISHED=2
 std_msgs/Header header
 uint8 phase
-# The step the env waits to apply next (after FINISHED: the session's last episode and step).
+# The step the env waits to apply next (after FINISHED: the last one applied).
 uint32 episode
 uint32 step
 uint32 state
-# The session's length in episodes.
+# The session's length in episodes: the first episode that never starts, which a teacher present to the
+# end names in its LEAVE.
 uint32 episodes
 # Reward of the current episode so far: the same for every viewer.
 float64 episode_reward

@@ -159,8 +159,9 @@ class HumanTeacher(Node):
         self.finished = True
 
     def current_episode(self):
+        """The episode a LEAVE now names: the current one, or after the end the one that never starts."""
         if self.env is not None:
-            return self.env.episode
+            return self.env.episodes if self.env.phase == EnvState.FINISHED else self.env.episode
         return self.latest["episode"] if self.latest else 0
 
     def farewell(self):
@@ -173,11 +174,12 @@ class HumanTeacher(Node):
                 "LEAVE sent: the learner keeps what you taught.")
 
     def close(self):
-        """LEAVE, and the last feedback and study log entries delivered before the process exits."""
-        if self.presence is not None:
-            self.presence.leave(self.current_episode())
+        """The last feedback and study log entries delivered, then LEAVE, before the process exits: a LEAVE
+        sent first could be merged before the feedback that preceded it."""
         for publisher in (self.feedback, self.key_log):
             publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        if self.presence is not None:
+            self.presence.leave(self.current_episode())
 
     # --- drawing -----------------------------------------------------------------------------------------
     def mark_drawn(self, now):

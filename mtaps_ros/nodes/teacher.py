@@ -79,7 +79,7 @@ class TeacherNode(Node):
     def on_env_state(self, msg):
         if msg.phase == EnvState.FINISHED and not self.finished:
             self.get_logger().info(f"session over after {msg.episodes} episodes: leaving")
-            self.presence.leave(self.episode)
+            self.presence.leave(msg.episodes)   # the episode that never starts: present to the very end
             self.finished = True
 
     def close(self):
