@@ -11,9 +11,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Connection, ConnectionExtRosbag2
-from rosbags.rosbag2.storage_mcap import MCAPFile
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, get_typestore
 
 from mtaps_ros.bag import qos, schema
 from mtaps_ros.bag.qos import TOPICS as DESIGN_TOPICS
@@ -97,26 +95,19 @@ def test_rosbags_reads_the_directory_and_decodes_every_message(sample_bag):
         assert as_dict(message, want) == want
 
 
-def rosbags_connections(mcap_file):
-    """rosbags Connections for every channel of a bare .mcap, from rosbags' own parse of the file."""
-    definitions = mcap_file.get_schema_definitions()
-    return [Connection(cid, ch.topic, ch.schema, definitions[ch.schema], "", 0, ConnectionExtRosbag2("cdr", []), None)
-            for cid, ch in mcap_file.channels.items()]
+def rosbags_messages(path):
+    """(topic, log time, decoded message) of every message, as rosbags' AnyReader reads a bag directory or a
+    bare .mcap (its indexed reader: it refuses unindexed files whose messages are out of log-time order)."""
+    with AnyReader([Path(path)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        return [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
 
 
 def test_rosbags_reads_the_bare_mcap(sample_bag, tmp_path):
     bare = tmp_path / "copied.mcap"
     shutil.copy(sample_bag / "sample_0.mcap", bare)
-    mcap_file = MCAPFile(bare)
-    mcap_file.open()
-    connections = rosbags_connections(mcap_file)
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    for connection in connections:
-        typestore.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
-    messages = [(c.topic, typestore.deserialize_cdr(raw, c.msgtype)) for c, _, raw in mcap_file.messages(connections)]
-    mcap_file.close()
-    assert [topic for topic, _ in messages] == [topic for topic, *_ in sample_messages()]
-    assert [as_dict(m, want) for (_, m), (*_, want) in zip(messages, sample_messages())] == \
+    messages = rosbags_messages(bare)
+    assert [topic for topic, *_ in messages] == [topic for topic, *_ in sample_messages()]
+    assert [as_dict(m, want) for (*_, m), (*_, want) in zip(messages, sample_messages())] == \
         [want for *_, want in sample_messages()]
 
 
@@ -276,7 +267,4 @@ def test_the_committed_sample_session_opens_in_rosbags_both_ways(tmp_path):
     assert len(decoded) == sum(ours.values())
     bare = tmp_path / "sample.mcap"
     shutil.copy(sample / "sample_0.mcap", bare)
-    mcap_file = MCAPFile(bare)
-    mcap_file.open()
-    assert sum(1 for _ in mcap_file.messages(rosbags_connections(mcap_file))) == sum(ours.values())
-    mcap_file.close()
+    assert len(rosbags_messages(bare)) == sum(ours.values())

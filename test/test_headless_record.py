@@ -4,9 +4,7 @@ decoded, type hashes accepted, on a synthetic clock; the message counts are the 
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
-from rosbags.interfaces import Connection, ConnectionExtRosbag2
-from rosbags.rosbag2.storage_mcap import MCAPFile
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys import Stores, get_typestore
 
 from headless_bags import SMOKE, mtaps, recorded  # noqa: F401  (recorded: the module fixture)
 from mtaps_ros.bag.headless import trial_bag_path
@@ -17,25 +15,13 @@ from mtaps_ros.core.gridworld import true_q
 
 
 def read_with_rosbags(path):
-    """({topic: type}, [(topic, log time, decoded)]) by rosbags: a bag directory through AnyReader (type hashes
-    checked), a bare .mcap through its MCAP storage with the types registered from the file's schemas."""
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    if path.is_dir():
-        with AnyReader([path], default_typestore=typestore) as reader:
-            for connection in reader.connections:
-                assert reader.typestore.hash_rihs01(connection.msgtype) == connection.digest, connection.topic
-            types = {c.topic: c.msgtype for c in reader.connections}
-            return types, [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
-    mcap_file = MCAPFile(path)
-    mcap_file.open()
-    definitions = mcap_file.get_schema_definitions()
-    connections = [Connection(cid, ch.topic, ch.schema, definitions[ch.schema], "", 0,
-                              ConnectionExtRosbag2("cdr", []), None) for cid, ch in mcap_file.channels.items()]
-    for connection in connections:
-        typestore.register(get_types_from_msg(connection.msgdef.data, connection.msgtype))
-    messages = [(c.topic, t, typestore.deserialize_cdr(raw, c.msgtype)) for c, t, raw in mcap_file.messages(connections)]
-    mcap_file.close()
-    return {c.topic: c.msgtype for c in connections}, messages
+    """({topic: type}, [(topic, log time, decoded)]) by rosbags' AnyReader, from a bag directory or a bare
+    .mcap, type hashes checked (a bare .mcap gives rosbags no metadata.yaml, so no digests)."""
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for connection in reader.connections if path.is_dir() else ():
+            assert reader.typestore.hash_rihs01(connection.msgtype) == connection.digest, connection.topic
+        types = {c.topic: c.msgtype for c in reader.connections}
+        return types, [(c.topic, t, reader.deserialize(raw, c.msgtype)) for c, t, raw in reader.messages()]
 
 
 @pytest.mark.parametrize("form", ["directory", "bare mcap"])

@@ -1,21 +1,25 @@
-"""BagReader: reads a bag directory (NAME/ with metadata.yaml and NAME_0.mcap) or a bare .mcap with `mcap`
-and `mcap-ros2-support`, no rclpy. Messages come in file order (= receive order for our writers) from one
-sequential pass, which also works on a file whose writer died: reading stops at the first incomplete
-record and `cut` says where, so every whole message before it is still delivered."""
+"""BagReader: reads a bag directory (NAME/ with metadata.yaml and NAME_0.mcap) or a bare .mcap, no rclpy.
+Messages come in file order (log-time order for our writers) from one sequential pass over the file's bytes
+(bag/mcapfile.py), chunked or not, compressed or not. The pass also works on a file whose writer died:
+reading stops at the first incomplete record, keeps the whole messages of a chunk cut there, and `cut`
+says where, so every whole message before it is still delivered."""
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import yaml
-from mcap.exceptions import McapError
-from mcap.reader import SeekingReader
-from mcap.records import Channel, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.opcode import Opcode
+from mcap.records import Channel, Message, Schema
 from mcap_ros2.decoder import DecoderFactory
 
+from mtaps_ros.bag import mcapfile
 from mtaps_ros.bag.writer import TopicRecord
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
+MCAP_MAGIC = mcapfile.MAGIC
+_CHANNEL_ID = struct.Struct("<H")
+_LOG_TIME = struct.Struct("<Q")
+_DATA_AT = mcapfile.MESSAGE_HEAD.size
 
 
 class BagReadError(Exception):
@@ -40,10 +44,33 @@ class Cut:
         return self.file_size - self.offset
 
 
+@dataclass
+class SalvagedChunk:
+    """A chunk cut by the end of the file, whose whole records were still read."""
+    compression: str      # "" (none), "zstd" or "lz4"
+    cut_bytes: int        # from the chunk's start to the end of the file
+    messages: int         # whole messages read from it
+    tail_head: bytes      # the first bytes of its incomplete record, if any
+
+
+def yaml_problem(error):
+    """A YAML error in one line: its problem and where, not the repr of libyaml's Mark objects."""
+    mark = getattr(error, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return f"{getattr(error, 'problem', None) or type(error).__name__}{where}"
+
+
 def resolve_mcap(path):
     """The .mcap file of a bag: a directory's file named by metadata.yaml (else its only .mcap), or the
     path itself when it is a file."""
     path = Path(path)
+    try:
+        return _resolve_mcap(path)
+    except OSError as error:     # a name too long, a directory that cannot be listed
+        raise BagReadError(f"{path}: {error.strerror or error}") from None
+
+
+def _resolve_mcap(path):
     if path.is_file():
         return path
     if not path.is_dir():
@@ -54,12 +81,15 @@ def resolve_mcap(path):
             # libyaml's loader when PyYAML has it: the pure-Python one took a fifth of scoring many small bags
             metadata = yaml.load(metadata_path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
             names = metadata["rosbag2_bagfile_information"]["relative_file_paths"]
-        except (yaml.YAMLError, KeyError, TypeError) as error:
-            raise BagReadError(f"{metadata_path}: not rosbag2 metadata ({error!r})") from None
-        if len(names) != 1:
-            raise BagReadError(f"{metadata_path}: relative_file_paths lists {len(names)} files; "
+        except yaml.YAMLError as error:
+            raise BagReadError(f"{metadata_path}: not YAML ({yaml_problem(error)})") from None
+        except (KeyError, TypeError, UnicodeDecodeError):
+            raise BagReadError(f"{metadata_path}: not rosbag2 metadata (no "
+                               f"rosbag2_bagfile_information.relative_file_paths list)") from None
+        if not isinstance(names, list) or len(names) != 1:
+            raise BagReadError(f"{metadata_path}: relative_file_paths must list exactly one file; "
                                f"only single-file bags are supported")
-        return path / Path(names[0]).name
+        return path / Path(str(names[0])).name
     found = sorted(path.glob("*.mcap"))
     if len(found) != 1:
         raise BagReadError(f"{path}: expected one .mcap file (or a metadata.yaml naming it), found {len(found)}")
@@ -80,65 +110,133 @@ class BagReader:
         self.mcap_path = resolve_mcap(self.path)
         self.cut = None               # set by a pass that met an incomplete file
         self.metadata_records = []    # (name, dict) of every Metadata record met by the last pass
+        self.salvaged_chunk = None    # SalvagedChunk: a chunk cut at the end, when the last pass met one
+        self.chunk_compressions = []  # the compression of every chunk met by the last pass
         self._decoders = decoder_factory or DecoderFactory()
-        with open(self.mcap_path, "rb") as stream:
-            if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                raise BagReadError(f"{self.mcap_path}: not an MCAP file (bad magic)")
+        try:
+            with open(self.mcap_path, "rb") as stream:
+                magic = stream.read(len(MCAP_MAGIC))
+        except OSError as error:
+            raise BagReadError(f"{self.mcap_path}: cannot read ({error.strerror or error})") from None
+        if magic != MCAP_MAGIC:
+            raise BagReadError(f"{self.mcap_path}: not an MCAP file (bad magic)")
+
+    def _bytes(self):
+        try:
+            return self.mcap_path.read_bytes()
+        except OSError as error:
+            raise BagReadError(f"{self.mcap_path}: cannot read ({error.strerror})") from None
 
     def is_complete(self):
         """Whether the file ends with a summary and footer, i.e. its writer closed it."""
-        with open(self.mcap_path, "rb") as stream:
-            try:
-                stream.seek(-len(MCAP_MAGIC), 2)
-            except OSError:
-                return False
-            if stream.read() != MCAP_MAGIC:
-                return False
-            stream.seek(0)
-            try:
-                return SeekingReader(stream).get_summary() is not None
-            except (McapError, ValueError, OSError):
-                return False
+        try:
+            return self.summary() is not None
+        except BagReadError:
+            return False
 
-    def records(self):
-        """Every whole record in file order; on an incomplete file, stops at the cut and sets `cut`."""
+    def summary(self):
+        """The summary section of a complete file as `Summary`, else None (no footer: the writer died)."""
+        return read_summary(self._bytes(), self.mcap_path)
+
+    def walk(self):
+        """(buffer, RawRecord) of every whole record in file order, those inside chunks included (buffer is
+        the chunk's decompressed records); stops at the data end, or at a cut, which sets `cut` after
+        yielding the whole records of a chunk cut there."""
         self.cut = None
         self.metadata_records = []
-        with open(self.mcap_path, "rb") as stream:
-            offset = 0
-            try:
-                for record in StreamReader(stream, record_size_limit=1 << 30).records:
-                    offset = stream.tell()
-                    if isinstance(record, Metadata):
-                        self.metadata_records.append((record.name, dict(record.metadata)))
-                    yield record
-                    if isinstance(record, Footer):
-                        return
-            except (McapError, ValueError, EOFError) as error:   # struct.error is a ValueError
-                self.cut = Cut(offset, self.mcap_path.stat().st_size, f"{type(error).__name__}: {error}")
+        self.salvaged_chunk = None
+        self.chunk_compressions = []
+        data = self._bytes()
+        at = len(MCAP_MAGIC)
+        try:
+            for record in mcapfile.records(data, at):
+                at = record.start
+                if record.opcode == Opcode.CHUNK:
+                    head = mcapfile.chunk_head(data, record.body, record.end)
+                    self.chunk_compressions.append(head.compression)
+                    inner = mcapfile.decompress(head.compression, data[head.records_at:record.end],
+                                                head.uncompressed_size)
+                    try:
+                        yield from ((inner, each) for each in mcapfile.records(inner, 0))
+                    except mcapfile.Truncated as error:
+                        raise ValueError(f"chunk at byte {record.start} holds a broken record: {error}") from None
+                    continue
+                if record.opcode in (Opcode.DATA_END, Opcode.FOOTER):
+                    return
+                if record.opcode == Opcode.METADATA:
+                    metadata = mcapfile.parse(data, record)
+                    self.metadata_records.append((metadata.name, dict(metadata.metadata)))
+                yield data, record
+            self.cut = Cut(len(data), len(data), "no data end record: the writer did not close the file")
+        except mcapfile.Truncated as error:
+            yield from self._salvage_chunk(data, error.offset)
+            self.cut = Cut(error.offset, len(data), error.reason)
+        except ValueError as error:
+            self.cut = Cut(at, len(data), str(error))
+
+    def _salvage_chunk(self, data, offset):
+        """The whole records of a Chunk cut at the end of the file, as `mcap recover` keeps them (from a
+        compressed one, as much as its surviving bytes decompress to); sets `salvaged_chunk`."""
+        if data[offset:offset + 1] != bytes([Opcode.CHUNK]):
+            return
+        try:
+            head = mcapfile.chunk_head(data, offset + mcapfile.RECORD_HEAD.size, len(data))
+        except ValueError:
+            return
+        self.chunk_compressions.append(head.compression)
+        inner = mcapfile.decompress_prefix(head.compression, data[head.records_at:])
+        self.salvaged_chunk = SalvagedChunk(head.compression, len(data) - offset, 0, b"")
+        try:
+            for each in mcapfile.records(inner, 0):
+                self.salvaged_chunk.messages += each.opcode == Opcode.MESSAGE
+                yield inner, each
+        except mcapfile.Truncated as error:
+            self.salvaged_chunk.tail_head = inner[error.offset:error.offset + mcapfile.RECORD_HEAD.size + 2]
+
+    def records(self):
+        """Every whole Schema, Channel, Metadata and Message record in file order, as `mcap.records` objects
+        (what `mtaps recover` copies); on an incomplete file, stops at the cut and sets `cut`."""
+        for buffer, record in self.walk():
+            if record.opcode == Opcode.MESSAGE:
+                channel_id, sequence, log_time, publish_time = mcapfile.message_head(buffer, record)
+                yield Message(channel_id=channel_id, sequence=sequence, log_time=log_time, publish_time=publish_time,
+                              data=bytes(buffer[record.body + _DATA_AT:record.end]))
+            elif record.opcode in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA):
+                yield mcapfile.parse(buffer, record)
 
     def messages(self, topics=None, raw=False):
-        """BagMessage(topic, log_time_ns, message) for every message (of `topics`, when given)."""
+        """BagMessage(topic, log_time_ns, message) for every message (of `topics`, when given). A message of
+        a topic not wanted is skipped by its channel id alone, unparsed."""
         wanted = set(topics) if topics is not None else None
         schemas, channels, decoders = {}, {}, {}
-        for record in self.records():
-            if isinstance(record, Message):
-                channel = channels.get(record.channel_id)
-                if channel is None:
-                    raise BagReadError(f"{self.mcap_path}: message on unknown channel {record.channel_id}")
-                if wanted is not None and channel.topic not in wanted:
+        chosen = {}          # channel id -> topic, of the wanted channels
+        channel_id_of, log_time_of = _CHANNEL_ID.unpack_from, _LOG_TIME.unpack_from
+        for buffer, record in self.walk():
+            opcode = record.opcode
+            if opcode == Opcode.MESSAGE:
+                channel_id, = channel_id_of(buffer, record.body)
+                topic = chosen.get(channel_id)
+                if topic is None:
+                    if channel_id not in channels:
+                        raise BagReadError(f"{self.mcap_path}: message on unknown channel {channel_id}")
                     continue
+                log_time, = log_time_of(buffer, record.body + 6)
+                data = buffer[record.body + _DATA_AT:record.end]
                 if raw:
-                    yield BagMessage(channel.topic, record.log_time, record.data)
+                    yield BagMessage(topic, log_time, data)
                     continue
-                decode = decoders.get(record.channel_id)
+                decode = decoders.get(channel_id)
                 if decode is None:
-                    decode = decoders[record.channel_id] = self._decoder(channel, schemas)
-                yield BagMessage(channel.topic, record.log_time, decode(record.data))
-            elif isinstance(record, Schema):
-                schemas[record.id] = record
-            elif isinstance(record, Channel):
-                channels[record.id] = record
+                    decode = decoders[channel_id] = self._decoder(channels[channel_id], schemas)
+                yield BagMessage(topic, log_time, decode(data))
+            elif opcode == Opcode.SCHEMA:
+                schema = mcapfile.parse(buffer, record)
+                schemas[schema.id] = schema
+            elif opcode == Opcode.CHANNEL:
+                channel = mcapfile.parse(buffer, record)
+                channels[channel.id] = channel
+                if wanted is None or channel.topic in wanted:
+                    chosen[channel.id] = channel.topic
 
     def _decoder(self, channel, schemas):
         decode = self._decoders.decoder_for(channel.message_encoding, schemas.get(channel.schema_id))
@@ -150,17 +248,68 @@ class BagReader:
     def topics(self):
         """topic -> TopicRecord (type, offered_qos_profiles, type hash, message count), from the summary of
         a complete file, else from a full pass."""
-        if self.is_complete():
-            with open(self.mcap_path, "rb") as stream:
-                summary = SeekingReader(stream).get_summary()
-            counts = summary.statistics.channel_message_counts if summary.statistics else {}
-            result = {}
-            for channel_id, channel in summary.channels.items():
-                record = topic_record(channel, summary.schemas.get(channel.schema_id))
-                record.message_count = counts.get(channel_id, 0)
-                result[channel.topic] = record
-            return result
-        return scan_topics(self.records())
+        summary = self.summary()
+        if summary is None or summary.statistics is None:
+            return scan_topics(self.records())
+        counts = summary.statistics.channel_message_counts
+        result = {}
+        for channel in summary.channels.values():
+            record = topic_record(channel, summary.schemas.get(channel.schema_id))
+            record.message_count = counts.get(channel.id, 0)
+            result[channel.topic] = record
+        return result
+
+
+@dataclass
+class Summary:
+    """The summary section of a complete file, parsed."""
+    footer: Any
+    schemas: dict
+    channels: dict
+    statistics: Any
+    chunk_indexes: list
+    metadata_indexes: list
+    summary_offsets: list
+    other: list          # any other record found there (opcode, start)
+
+
+def read_summary(data, path):
+    """Summary of a file whose footer is intact, else None; a footer pointing at garbage is a BagReadError."""
+    try:
+        footer = mcapfile.read_footer(data)
+    except ValueError:
+        return None
+    if footer is None:
+        return None
+    end = len(data) - len(MCAP_MAGIC) - mcapfile.FOOTER_SIZE
+    summary = Summary(footer, {}, {}, None, [], [], [], [])
+    if footer.summary_start == 0:
+        return summary
+    if not len(MCAP_MAGIC) <= footer.summary_start <= end:
+        raise BagReadError(f"{path}: the footer's summary start {footer.summary_start} is outside the file")
+    try:
+        for record in mcapfile.records(data, footer.summary_start, end):
+            if record.opcode not in mcapfile.PARSERS or record.opcode == Opcode.CHUNK:
+                summary.other.append((record.opcode, record.start))
+                continue
+            parsed = mcapfile.parse(data, record)
+            if isinstance(parsed, Schema):
+                summary.schemas[parsed.id] = parsed
+            elif isinstance(parsed, Channel):
+                summary.channels[parsed.id] = parsed
+            elif record.opcode == Opcode.STATISTICS:
+                summary.statistics = parsed
+            elif record.opcode == Opcode.CHUNK_INDEX:
+                summary.chunk_indexes.append(parsed)
+            elif record.opcode == Opcode.METADATA_INDEX:
+                summary.metadata_indexes.append(parsed)
+            elif record.opcode == Opcode.SUMMARY_OFFSET:
+                summary.summary_offsets.append(parsed)
+            else:
+                summary.other.append((record.opcode, record.start))
+    except (mcapfile.Truncated, ValueError) as error:
+        raise BagReadError(f"{path}: broken summary section ({error})") from None
+    return summary
 
 
 def scan_topics(records):

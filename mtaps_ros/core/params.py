@@ -77,7 +77,10 @@ RECORDER = (
     Param("output", STRING, "", "the bag directory to create, bags/NAME (default bags/mtaps_<date>_<time>)"),
     Param("topic_prefix", STRING, "/mtaps", "record every topic under this namespace"),
     Param("poll_period", DOUBLE, 0.25, "seconds between looks at the ROS graph for new topics", 0.01, 10.0),
-    Param("flush_period", DOUBLE, 0.5, "seconds between flushes to disk: what a kill -9 can lose", 0.01, 1.0),
+    Param("flush_period", DOUBLE, 0.5, "seconds a received message may wait before it is on disk: what a kill -9 "
+          "can lose (half of it is the reorder window that puts the bag in receive-time order)", 0.02, 2.0),
+    Param("compression", STRING, "none", "chunk compression, as rosbag2's MCAP presets offer",
+          choices=("none", "zstd", "lz4")),
 )
 
 TEACHER = (

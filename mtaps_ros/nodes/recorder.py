@@ -2,7 +2,10 @@
 
     ros2 run mtaps_ros recorder --ros-args -p output:=bags/NAME
 
-Messages are taken as serialized CDR (no deserialise and reserialise) and written as they arrive. The
+Messages are taken as serialized CDR (no deserialise and reserialise) and held in a reorder window of half
+`flush_period`: every half period the recorder takes what its subscriptions queued, writes the messages
+received more than half a period ago in receive-time order as one chunk, and flushes it, so the bag is in
+log-time order and a kill -9 loses at most the last `flush_period` (docs/DESIGN.md, Bags). The
 topics of docs/DESIGN.md are subscribed at once, with the QoS their publishers offer by that contract, so
 that a recorder started first misses nothing. The ROS graph is polled for any other topic under the
 prefix (a teacher's alive topic appearing mid-session), subscribed with QoS adapted to the offers of its
@@ -10,7 +13,9 @@ publishers; a teacher joining an existing topic is matched by DDS itself. transi
 still get the EnvInfo and teacher events published before the recorder started. A publisher whose offer
 a subscription cannot receive is reported once. Ctrl-C or SIGTERM closes the bag; after a kill -9,
 `mtaps recover bags/NAME` repairs it."""
+import bisect
 import functools
+import operator
 import time
 
 from mtaps_ros.bag import qos
@@ -40,6 +45,30 @@ def topics_to_record(names_and_types, prefix, known):
     return new, ambiguous
 
 
+class ReorderWindow:
+    """Messages held until they are older than the window, then released in receive-time order. Subscriptions
+    are drained one after another, so a burst on one topic is taken before an earlier message on another:
+    holding them back and sorting puts the file in log-time order (readers and `mcap doctor` require it)."""
+
+    def __init__(self, window_ns):
+        self.window_ns = window_ns
+        self.held = []       # (receive ns, send ns, topic, cdr), in arrival order until release sorts them
+
+    def add(self, topic, cdr, received_ns, sent_ns):
+        self.held.append((received_ns, sent_ns, topic, cdr))
+
+    def release(self, now_ns=None):
+        """The held messages received before now - window (all of them with now_ns=None), oldest first;
+        ties keep their arrival order."""
+        self.held.sort(key=operator.itemgetter(0))
+        if now_ns is None:
+            released, self.held = self.held, []
+            return released
+        split = bisect.bisect_left(self.held, now_ns - self.window_ns, key=operator.itemgetter(0))
+        released, self.held = self.held[:split], self.held[split:]
+        return released
+
+
 def build_node(options, source):
     from rclpy.node import Node
 
@@ -54,7 +83,7 @@ def build_node(options, source):
             params = runtime.declare(self, RECORDER, source)
             output = params["output"] or default_output(time.time())
             try:
-                self.writer = BagWriter(output, flush_interval_s=params["flush_period"])
+                self.writer = BagWriter(output, flush_interval_s=None, compression=params["compression"])
             except (BagExistsError, OSError) as error:
                 raise runtime.BadInput(f"{source}: output: {error}") from None
             self.prefix = params["topic_prefix"]
@@ -67,7 +96,9 @@ def build_node(options, source):
                     self.subscribe(topic, type_name, [offer])
             self.poll()
             self.create_timer(params["poll_period"], self.poll)
-            self.create_timer(params["flush_period"], self.writer.flush)
+            # a message waits at most the window plus one timer period before its chunk is on disk
+            self.window = ReorderWindow(int(params["flush_period"] / 2 * 1e9))
+            self.create_timer(params["flush_period"] / 2, self.flush)
             self.get_logger().info(f"recording {self.prefix}/* into {self.writer.bag_dir}")
 
         def poll(self):
@@ -103,17 +134,40 @@ def build_node(options, source):
                                    f"{self.profiles[topic]['durability']})")
 
         def receive(self, topic, cdr, info):
-            """Write a message with its middleware receive and send times (log and publish time, as rosbag2),
+            """Hold a message with its middleware receive and send times (log and publish time, as rosbag2),
             then every message already queued behind it: an executor wake-up costs many times a take
             (bench/bag_io.py), so a burst is drained in one."""
-            self.writer.write(topic, cdr, info["received_timestamp"], info["source_timestamp"])
+            self.hold(topic, cdr, info)
+            self.drain(topic)
+
+        def hold(self, topic, cdr, info):
+            # an RMW that gives no receive time: stamp it now (log time must be > 0)
+            received = info["received_timestamp"] or time.time_ns()
+            self.window.add(topic, cdr, received, info["source_timestamp"] or received)
+
+        def drain(self, topic):
             subscription = self.subscriptions_by_topic[topic]
             with subscription.handle:
                 while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
-                    self.writer.write(topic, taken[0], taken[1]["received_timestamp"], taken[1]["source_timestamp"])
+                    self.hold(topic, *taken)
+
+        def flush(self, everything=False):
+            """Write the messages older than the window (all of them when closing) as one chunk, on disk.
+            Every queue is drained first, after reading the clock: a message received before that instant
+            is then held, so nothing older than what is written can come later."""
+            now_ns = None if everything else time.time_ns()
+            for topic in self.subscriptions_by_topic:
+                self.drain(topic)
+            for received, sent, topic, cdr in self.window.release(now_ns):
+                self.writer.write(topic, cdr, received, sent)
+            self.writer.flush()
 
         def close(self):
+            self.flush(everything=True)
             self.writer.close()
+            if self.writer.out_of_order:
+                self.get_logger().warning(f"{self.writer.out_of_order} messages arrived later than the reorder "
+                                          f"window and are out of log-time order in the bag")
             counts = ", ".join(f"{t} {r.message_count}" for t, r in sorted(self.writer.topics.items()))
             self.get_logger().info(f"closed {self.writer.bag_dir}: {counts or 'no messages'}")
 
