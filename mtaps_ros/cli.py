@@ -16,6 +16,7 @@ COMMANDS = {
     "compare": ("mtaps_ros.bag.compare", "overlay sessions or conditions in the Figure 2 layout"),
     "play": ("mtaps_ros.bag.play", "replay a bag onto live topics, with its timing or scaled"),
     "recover": ("mtaps_ros.bag.recover", "repair a bag whose writer died without closing it"),
+    "check": ("mtaps_ros.bag.check", "check that bags are ordered, indexed and consistent, as mcap doctor does"),
     "fit-teacher": ("mtaps_ros.bag.fit_teacher", "fit the Section 4 teacher model to a recorded teacher"),
 }
 

@@ -121,7 +121,8 @@ class BagReader:
         if magic != MCAP_MAGIC:
             raise BagReadError(f"{self.mcap_path}: not an MCAP file (bad magic)")
 
-    def _bytes(self):
+    def read_bytes(self):
+        """The whole file (bags are read in one piece: it is the fastest way, and they fit in memory)."""
         try:
             return self.mcap_path.read_bytes()
         except OSError as error:
@@ -136,7 +137,7 @@ class BagReader:
 
     def summary(self):
         """The summary section of a complete file as `Summary`, else None (no footer: the writer died)."""
-        return read_summary(self._bytes(), self.mcap_path)
+        return read_summary(self.read_bytes(), self.mcap_path)
 
     def walk(self):
         """(buffer, RawRecord) of every whole record in file order, those inside chunks included (buffer is
@@ -146,7 +147,7 @@ class BagReader:
         self.metadata_records = []
         self.salvaged_chunk = None
         self.chunk_compressions = []
-        data = self._bytes()
+        data = self.read_bytes()
         at = len(MCAP_MAGIC)
         try:
             for record in mcapfile.records(data, at):
