@@ -59,6 +59,8 @@ def test_no_bags_is_a_clear_error(tmp_path):
     (tmp_path / "empty").mkdir()
     done = mtaps("compare", tmp_path / "empty", "--out", tmp_path / "out", check=False)
     assert done.returncode == 2 and "no bags found" in done.stderr and str(tmp_path / "empty") in done.stderr
+    done = mtaps("compare", tmp_path / ("x" * 300), "--out", tmp_path / "out", check=False)
+    assert done.returncode == 2 and "File name too long" in done.stderr and "Traceback" not in done.stderr
 
 
 def test_a_condition_without_a_switch_is_measured_where_the_runner_measured(tmp_path):

@@ -14,6 +14,7 @@ from test_bag_io import sample_messages, write_sample
 from test_recorder import PUBLISHER
 
 from mtaps_ros.bag.reader import BagReader
+from mtaps_ros.bag.writer import BagWriter
 
 MTAPS = VENV / "bin" / "mtaps"
 
@@ -93,3 +94,42 @@ def test_a_missing_bag_is_refused_by_name(processes, tmp_path):
     proc = processes.start(MTAPS, "recover", tmp_path / "nope", name="recover")
     assert proc.wait(60) == 2
     assert "nope: no such bag" in proc.log_path.read_text()
+
+
+def test_recovering_twice_keeps_both_damaged_files(processes, tmp_path):
+    write_sample(tmp_path / "whole")
+    data = (tmp_path / "whole" / "whole_0.mcap").read_bytes()
+    bag = tmp_path / "twice"
+    bag.mkdir()
+    for attempt in (1, 2):
+        (bag / "twice_0.mcap").write_bytes(data[: len(data) // 2 + attempt])
+        (bag / "metadata.yaml").unlink(missing_ok=True)
+        assert f"kept as {bag / 'twice_0.mcap.damaged'}{'' if attempt == 1 else '.2'}" in run_recover(processes, bag)
+    assert (bag / "twice_0.mcap.damaged").read_bytes() == data[: len(data) // 2 + 1]
+    assert (bag / "twice_0.mcap.damaged.2").read_bytes() == data[: len(data) // 2 + 2]
+
+
+def test_a_file_cut_inside_a_compressed_chunk_keeps_what_decompresses(processes, tmp_path):
+    """Without compression every whole message of the cut chunk is kept (test above); with zstd or lz4, the
+    messages in the bytes that still decompress. A cut that leaves no message says so and exits 1."""
+    for compression in ("zstd", "lz4"):
+        with BagWriter(tmp_path / compression, compression=compression) as writer:
+            writer.add_topic("/mtaps/action", "mtaps_interfaces/msg/Action")
+            for step in range(2000):     # about 600 KB in one chunk: several compressed blocks
+                writer.write_message("/mtaps/action", {"step": step, "present_teachers": ["t" * 250]}, 10**9 + step)
+        data = (tmp_path / compression / f"{compression}_0.mcap").read_bytes()
+        chunk, = BagReader(tmp_path / compression).summary().chunk_indexes
+        chunk_start = chunk.chunk_start_offset
+        bag = tmp_path / f"cut_{compression}"
+        bag.mkdir()
+        (bag / f"{bag.name}_0.mcap").write_bytes(data[: chunk_start + chunk.chunk_length // 2])
+        report = run_recover(processes, bag)
+        steps = [m.message.step for m in BagReader(bag).messages()]
+        assert steps and steps == list(range(len(steps))) and len(steps) < 2000
+        assert f"a {compression} chunk cut after" in report and f"its {len(steps)} whole messages kept" in report
+        nothing = tmp_path / f"nothing_{compression}"
+        nothing.mkdir()
+        (nothing / f"{nothing.name}_0.mcap").write_bytes(data[: chunk_start + 40])
+        proc = processes.start(MTAPS, "recover", nothing, name="recover")
+        assert proc.wait(60) == 1
+        assert "nothing recovered: no whole message before the cut" in proc.log_path.read_text()

@@ -2,6 +2,7 @@
 switch dips), its teacher counts are those an independent reader (rosbags) finds, and bad bags get a clear
 error naming the file while a truncated one is scored up to the cut."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -98,13 +99,18 @@ def test_bad_inputs_get_a_message_naming_the_file(tmp_path):
     with BagWriter(no_env_info) as bag:
         bag.add_topic("/mtaps/transition", "mtaps_interfaces/msg/Transition")
         bag.write_message("/mtaps/transition", {"episode": 0, "reward": -0.5}, 1_000_000_000)
+    garbled = tmp_path / "garbled"
+    garbled.mkdir()
+    (garbled / "metadata.yaml").write_text("rosbag2_bagfile_information: [unclosed\n  files: :\n")
     for path, problem in ((not_a_bag, "not an MCAP file"), (no_env_info, "no EnvInfo"),
-                          (tmp_path / "missing", "no such bag")):
+                          (tmp_path / "missing", "no such bag"), (tmp_path / ("x" * 300), "File name too long"),
+                          (garbled, "metadata.yaml: not YAML (did not find expected ',' or ']' at line 2")):
         done = mtaps("score", path, "--out", tmp_path / "out", check=False)
         assert done.returncode == 2
         assert str(path) in done.stderr and problem in done.stderr
-        assert "Traceback" not in done.stderr
-        with pytest.raises(BagError, match=problem):
+        assert "Traceback" not in done.stderr and "Mark object" not in done.stderr
+        assert len(done.stderr.strip().splitlines()) == 1
+        with pytest.raises(BagError, match=re.escape(problem)):
             score_bags([path])
 
 

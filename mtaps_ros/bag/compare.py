@@ -156,6 +156,9 @@ def run(args):
     except BagError as error:
         print(f"mtaps compare: {error}", file=sys.stderr)
         return 2
+    except OSError as error:      # a path the system refuses: a name too long, no permission
+        print(f"mtaps compare: {error.filename}: {error.strerror}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "compare.json").write_text(json.dumps(document, indent=2) + "\n")
     write_curves(args.out / "curves.csv", curves)

@@ -118,14 +118,20 @@ def is_bag(path):
 
 def find_bags(path):
     """The bags at or below `path`, sorted. A file named on its own is taken as a bag (the reader then
-    says whether it is one)."""
-    path = Path(path)
+    says whether it is one). A path the system refuses (a name too long, no permission) is a BagError."""
+    try:
+        return _find_bags(Path(path))
+    except OSError as error:
+        raise BagError(f"{path}: {error.strerror or error}") from None
+
+
+def _find_bags(path):
     if path.is_file() or is_bag(path):
         return [path]
     if not path.is_dir():
         raise BagError(f"{path}: no such bag or directory")
     children = [child for child in sorted(path.iterdir()) if child.is_dir() or child.suffix == ".mcap"]
-    return [bag for child in children for bag in find_bags(child)]
+    return [bag for child in children for bag in _find_bags(child)]
 
 
 def presence(events):
