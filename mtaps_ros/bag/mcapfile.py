@@ -65,6 +65,18 @@ def records(data, start, end=None) -> Iterator[RawRecord]:
         offset = body + length
 
 
+def whole_records_end(data, start, end):
+    """The offset where the whole records of data[start:end] end (end itself when none is cut)."""
+    unpack = RECORD_HEAD.unpack_from
+    offset = start
+    while offset + RECORD_HEAD.size <= end:
+        following = offset + RECORD_HEAD.size + unpack(data, offset)[1]
+        if following > end:
+            break
+        offset = following
+    return offset
+
+
 def parse(data, record):
     """The `mcap.records` object of a non-message record (any Python error of a garbled one is a ValueError)."""
     try:

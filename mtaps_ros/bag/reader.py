@@ -139,10 +139,10 @@ class BagReader:
         """The summary section of a complete file as `Summary`, else None (no footer: the writer died)."""
         return read_summary(self.read_bytes(), self.mcap_path)
 
-    def walk(self):
-        """(buffer, RawRecord) of every whole record in file order, those inside chunks included (buffer is
-        the chunk's decompressed records); stops at the data end, or at a cut, which sets `cut` after
-        yielding the whole records of a chunk cut there."""
+    def spans(self):
+        """(buffer, start, end): runs of whole records in file order, each a top-level record alone or the
+        records of a chunk (buffer is then its decompressed records), framing already checked. Stops at the
+        data end, or at a cut, which sets `cut` after the whole records of a chunk cut there."""
         self.cut = None
         self.metadata_records = []
         self.salvaged_chunk = None
@@ -157,17 +157,16 @@ class BagReader:
                     self.chunk_compressions.append(head.compression)
                     inner = mcapfile.decompress(head.compression, data[head.records_at:record.end],
                                                 head.uncompressed_size)
-                    try:
-                        yield from ((inner, each) for each in mcapfile.records(inner, 0))
-                    except mcapfile.Truncated as error:
-                        raise ValueError(f"chunk at byte {record.start} holds a broken record: {error}") from None
+                    if mcapfile.whole_records_end(inner, 0, len(inner)) != len(inner):
+                        raise ValueError(f"chunk at byte {record.start} holds a broken record")
+                    yield inner, 0, len(inner)
                     continue
                 if record.opcode in (Opcode.DATA_END, Opcode.FOOTER):
                     return
                 if record.opcode == Opcode.METADATA:
                     metadata = mcapfile.parse(data, record)
                     self.metadata_records.append((metadata.name, dict(metadata.metadata)))
-                yield data, record
+                yield data, record.start, record.end
             self.cut = Cut(len(data), len(data), "no data end record: the writer did not close the file")
         except mcapfile.Truncated as error:
             yield from self._salvage_chunk(data, error.offset)
@@ -186,13 +185,17 @@ class BagReader:
             return
         self.chunk_compressions.append(head.compression)
         inner = mcapfile.decompress_prefix(head.compression, data[head.records_at:])
-        self.salvaged_chunk = SalvagedChunk(head.compression, len(data) - offset, 0, b"")
-        try:
-            for each in mcapfile.records(inner, 0):
-                self.salvaged_chunk.messages += each.opcode == Opcode.MESSAGE
-                yield inner, each
-        except mcapfile.Truncated as error:
-            self.salvaged_chunk.tail_head = inner[error.offset:error.offset + mcapfile.RECORD_HEAD.size + 2]
+        end = mcapfile.whole_records_end(inner, 0, len(inner))
+        messages = sum(record.opcode == Opcode.MESSAGE for record in mcapfile.records(inner, 0, end))
+        self.salvaged_chunk = SalvagedChunk(head.compression, len(data) - offset, messages,
+                                            inner[end:end + mcapfile.RECORD_HEAD.size + 2])
+        yield inner, 0, end
+
+    def walk(self):
+        """(buffer, RawRecord) of every whole record in file order, those inside chunks included; see spans."""
+        for buffer, start, end in self.spans():
+            for record in mcapfile.records(buffer, start, end):
+                yield buffer, record
 
     def records(self):
         """Every whole Schema, Channel, Metadata and Message record in file order, as `mcap.records` objects
@@ -207,37 +210,43 @@ class BagReader:
 
     def messages(self, topics=None, raw=False):
         """BagMessage(topic, log_time_ns, message) for every message (of `topics`, when given). A message of
-        a topic not wanted is skipped by its channel id alone, unparsed."""
+        a topic not wanted is skipped by its channel id alone, unparsed. The hot loop of scoring: records are
+        framed inline here rather than through mcapfile.records."""
         wanted = set(topics) if topics is not None else None
         schemas, channels, decoders = {}, {}, {}
         chosen = {}          # channel id -> topic, of the wanted channels
-        channel_id_of, log_time_of = _CHANNEL_ID.unpack_from, _LOG_TIME.unpack_from
-        for buffer, record in self.walk():
-            opcode = record.opcode
-            if opcode == Opcode.MESSAGE:
-                channel_id, = channel_id_of(buffer, record.body)
-                topic = chosen.get(channel_id)
-                if topic is None:
-                    if channel_id not in channels:
-                        raise BagReadError(f"{self.mcap_path}: message on unknown channel {channel_id}")
-                    continue
-                log_time, = log_time_of(buffer, record.body + 6)
-                data = buffer[record.body + _DATA_AT:record.end]
-                if raw:
-                    yield BagMessage(topic, log_time, data)
-                    continue
-                decode = decoders.get(channel_id)
-                if decode is None:
-                    decode = decoders[channel_id] = self._decoder(channels[channel_id], schemas)
-                yield BagMessage(topic, log_time, decode(data))
-            elif opcode == Opcode.SCHEMA:
-                schema = mcapfile.parse(buffer, record)
-                schemas[schema.id] = schema
-            elif opcode == Opcode.CHANNEL:
-                channel = mcapfile.parse(buffer, record)
-                channels[channel.id] = channel
-                if wanted is None or channel.topic in wanted:
-                    chosen[channel.id] = channel.topic
+        head_of, channel_id_of, log_time_of = mcapfile.RECORD_HEAD.unpack_from, _CHANNEL_ID.unpack_from, \
+            _LOG_TIME.unpack_from
+        head_size, message_opcode = mcapfile.RECORD_HEAD.size, Opcode.MESSAGE
+        for buffer, offset, end in self.spans():
+            while offset < end:
+                opcode, length = head_of(buffer, offset)
+                body = offset + head_size
+                offset = body + length
+                if opcode == message_opcode:
+                    channel_id, = channel_id_of(buffer, body)
+                    topic = chosen.get(channel_id)
+                    if topic is None:
+                        if channel_id not in channels:
+                            raise BagReadError(f"{self.mcap_path}: message on unknown channel {channel_id}")
+                        continue
+                    log_time, = log_time_of(buffer, body + 6)
+                    data = buffer[body + _DATA_AT:offset]
+                    if raw:
+                        yield BagMessage(topic, log_time, data)
+                        continue
+                    decode = decoders.get(channel_id)
+                    if decode is None:
+                        decode = decoders[channel_id] = self._decoder(channels[channel_id], schemas)
+                    yield BagMessage(topic, log_time, decode(data))
+                elif opcode == Opcode.SCHEMA:
+                    schema = mcapfile.parse(buffer, mcapfile.RawRecord(opcode, body - head_size, body, offset))
+                    schemas[schema.id] = schema
+                elif opcode == Opcode.CHANNEL:
+                    channel = mcapfile.parse(buffer, mcapfile.RawRecord(opcode, body - head_size, body, offset))
+                    channels[channel.id] = channel
+                    if wanted is None or channel.topic in wanted:
+                        chosen[channel.id] = channel.topic
 
     def _decoder(self, channel, schemas):
         decode = self._decoders.decoder_for(channel.message_encoding, schemas.get(channel.schema_id))

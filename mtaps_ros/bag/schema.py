@@ -117,7 +117,7 @@ def type_hash(type_name):
 def encoder(type_name):
     """A function dict -> CDR bytes for a type, built by mcap-ros2-support from msgdef_text, so that what the
     headless runner writes decodes exactly like what DDS delivered. Missing fields encode as defaults."""
-    from mcap_ros2._dynamic import serialize_dynamic  # the encoder mcap_ros2.writer.Writer itself uses
+    from mtaps_ros.bag.mcap_ros2_private import encoders
 
     name = full_type(type_name)
-    return serialize_dynamic(name, msgdef_text(name))[name]
+    return encoders(name, msgdef_text(name))[name]
