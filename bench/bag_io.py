@@ -6,13 +6,22 @@
    drops. The same CDR bytes, read back from the bag, are then written by the raw `mcap` Writer (chunked,
    uncompressed) and by BagWriter.write alone. Printed: msg/s of each, and the recorder against the raw
    writer (target >= 0.8x) by wall clock and per CPU second of the recorder process.
-2. Scoring. `mtaps score` (mtaps_ros.bag.score.score_bags) against rosbags reading and decoding the same
-   bags (a headless `mtaps experiment --record` run): bag msg/s of each (target >= 1x).
+2. Crash loss. A recorder (flush_period P) records Actions a publisher sends at --crash-rate msg/s and is
+   killed with kill -9 at a random moment, --kills times; `mtaps recover` repairs each bag. Printed per
+   kill: the Actions sent before the kill that the recovered bag lacks, and how far back before the kill
+   the oldest of them was sent (the guarantee: at most P).
+3. Scoring. `mtaps score` (mtaps_ros.bag.score.score_bags: reading, decoding, scoring) against rosbags
+   reading and decoding every message of the same bags, on the 120 trial bags of a full fig2a
+   `mtaps experiment --record` run and on one long bag (`--trials 1 --episodes 4000`): bag msg/s of each,
+   best of 5 runs interleaved, and the ratio (target >= 1x on both), plus the cost per message of each
+   (linear growth: the long bag's cost per message near the small bags').
 
-Usage: .venv/bin/python bench/bag_io.py [--messages N] [--rates R ...] [--trials T] [--domain ID]"""
+Usage: .venv/bin/python bench/bag_io.py [--messages N] [--rates R ...] [--kills K] [--long-episodes E]
+       [--skip-recording] [--domain ID]"""
 import argparse
 import fcntl
 import os
+import random
 import signal
 import subprocess
 import sys
@@ -143,37 +152,106 @@ def bench_recording(work, messages, rates, domain):
           f"ratio {live_per_cpu / raw_per_cpu:.2f}x")
 
 
-def bench_scoring(work, trials):
+def bench_crash_loss(work, kills, rate, flush_period, domain):
+    from mtaps_ros.bag.reader import BagReader
+    from mtaps_ros.bag.recover import recover
+
+    env = ros_env(domain, work / "ros_log")
+    print(f"crash loss: recorder (flush_period {flush_period} s) killed with kill -9 while {rate} Actions/s arrive")
+    worst_messages, worst_s = 0, 0.0
+    for kill in range(kills):
+        bag = work / f"killed_{kill}"
+        publisher_log = work / f"crash_publisher_{kill}.log"
+        with open(publisher_log, "w") as log, open(work / "crash_recorder.log", "w") as recorder_log:
+            recorder = subprocess.Popen([VENV / "lib" / "mtaps_ros" / "recorder", "--ros-args", "-p",
+                                         f"output:={bag}", "-p", f"flush_period:={flush_period}"],
+                                        env=env, stdout=recorder_log, stderr=subprocess.STDOUT,
+                                        start_new_session=True)
+            publisher = subprocess.Popen([sys.executable, PUBLISHER, "session", "--count", str(rate * 60),
+                                          "--rate", str(rate), "--linger", "0"], env=env, stdout=log,
+                                         stderr=subprocess.STDOUT, start_new_session=True)
+            try:
+                deadline = time.monotonic() + 60
+                while "SENT /mtaps/action 0 " not in publisher_log.read_text():
+                    if time.monotonic() > deadline:
+                        sys.exit(f"the crash-loss publisher never started: see {publisher_log}")
+                    time.sleep(0.05)
+                time.sleep(2.0 + random.random() * 2.0)
+                killed_ns = time.time_ns()
+                os.kill(recorder.pid, signal.SIGKILL)
+                recorder.wait(10)
+            finally:
+                os.kill(publisher.pid, signal.SIGTERM)
+                publisher.wait(30)
+        recovery = recover(bag)
+        sent = {}
+        for line in publisher_log.read_text().splitlines():
+            if line.startswith("SENT /mtaps/action "):
+                _, _, step, at = line.split()
+                sent[int(step)] = int(at)
+        kept = {m.message.step for m in BagReader(bag).messages(["/mtaps/action"])}
+        lost = [step for step, at in sent.items() if at < killed_ns and step not in kept]
+        window_s = (killed_ns - min(sent[step] for step in lost)) / 1e9 if lost else 0.0
+        worst_messages, worst_s = max(worst_messages, len(lost)), max(worst_s, window_s)
+        print(f"  kill {kill + 1}: {len(kept)} Actions kept, {len(lost)} sent before the kill lost, the oldest "
+              f"sent {window_s:.3f} s before it ({'within' if window_s <= flush_period else 'BEYOND'} the flush "
+              f"period); {sum(recovery.kept.values())} messages recovered")
+    print(f"  worst of {kills}: {worst_messages} Actions lost, reaching {worst_s:.3f} s back "
+          f"(flush_period {flush_period} s, {rate} msg/s: at most {int(rate * flush_period)} by the guarantee)")
+
+
+def rosbags_decode(bags):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
+    with AnyReader(bags, default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+
+
+def experiment_bags(work, name, *options):
+    from mtaps_ros.bag.session import find_bags
+
+    record = work / name
+    subprocess.run([VENV / "bin" / "mtaps", "experiment", ROOT / "config" / "experiments" / "fig2a.yaml",
+                    "--out", work / f"{name}_out", "--record", record, "--quiet", *options],
+                   check=True, stdout=subprocess.DEVNULL)
+    return record, find_bags(record)
+
+
+def bench_scoring(work, long_episodes, runs=5):
     from mtaps_ros.bag.reader import BagReader
     from mtaps_ros.bag.score import score_bags
-    from mtaps_ros.bag.session import SCORED_TOPICS, find_bags
 
-    record = work / "record"
-    subprocess.run([VENV / "bin" / "mtaps", "experiment", ROOT / "config" / "experiments" / "fig2a.yaml",
-                    "--trials", str(trials), "--conditions", "dm_taps", "--out", work / "experiment",
-                    "--record", record, "--quiet"], check=True, stdout=subprocess.DEVNULL)
-    bags = find_bags(record)
-    total = sum(r.message_count for bag in bags for r in BagReader(bag).topics().values())
-    scored = sum(r.message_count for bag in bags for t, r in BagReader(bag).topics().items() if t in SCORED_TOPICS)
-
-    def rosbags_decode(topics=None):
-        with AnyReader(bags, default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-            connections = [c for c in reader.connections if topics is None or c.topic in topics]
-            for connection, _, raw in reader.messages(connections):
-                reader.deserialize(raw, connection.msgtype)
-
-    score_s, _ = timed(lambda: score_bags([record]))
-    rosbags_all_s, _ = timed(rosbags_decode)
-    rosbags_scored_s, _ = timed(lambda: rosbags_decode(SCORED_TOPICS))
-    print(f"scoring, {len(bags)} bags of a headless dm_taps run, {total} messages ({scored} on scored topics)")
-    print(f"  mtaps score (score_bags):                 {total / score_s:9.0f} bag msg/s ({score_s:.2f} s)")
-    print(f"  rosbags read+decode, every message:       {total / rosbags_all_s:9.0f} bag msg/s ({rosbags_all_s:.2f} s)"
-          f"   ratio {rosbags_all_s / score_s:.2f}x (target >= 1x)")
-    print(f"  rosbags read+decode, the scored topics:   {total / rosbags_scored_s:9.0f} bag msg/s "
-          f"({rosbags_scored_s:.2f} s)   ratio {rosbags_scored_s / score_s:.2f}x")
+    sets = [("120 trial bags, fig2a --record", *experiment_bags(work, "small")),
+            (f"one long bag, --trials 1 --episodes {long_episodes}",
+             *experiment_bags(work, "long", "--trials", "1", "--episodes", str(long_episodes),
+                              "--conditions", "dm_taps"))]
+    print(f"scoring: mtaps score (read, decode, score) against rosbags (read, decode every message), "
+          f"best of {runs}, interleaved")
+    per_message = []
+    for label, record, bags in sets:
+        total = sum(r.message_count for bag in bags for r in BagReader(bag).topics().values())
+        size = sum(path.stat().st_size for bag in bags for path in Path(bag).glob("*.mcap"))
+        score_runs, rosbags_runs = [], []
+        for _ in range(runs):
+            start = time.perf_counter()
+            score_bags([record])
+            score_runs.append(time.perf_counter() - start)
+            start = time.perf_counter()
+            rosbags_decode(bags)
+            rosbags_runs.append(time.perf_counter() - start)
+        score_s, rosbags_s = min(score_runs), min(rosbags_runs)
+        per_message.append((score_s / total, rosbags_s / total))
+        print(f"  {label}: {len(bags)} bags, {total} messages, {size / 1e6:.1f} MB")
+        print(f"    mtaps score:         {score_s:6.3f} s ({total / score_s:7.0f} msg/s, {score_s / total * 1e6:5.1f} us/msg; "
+              f"runs {min(score_runs):.2f}-{max(score_runs):.2f} s)")
+        print(f"    rosbags read+decode: {rosbags_s:6.3f} s ({total / rosbags_s:7.0f} msg/s, "
+              f"{rosbags_s / total * 1e6:5.1f} us/msg; runs {min(rosbags_runs):.2f}-{max(rosbags_runs):.2f} s)")
+        print(f"    ratio {rosbags_s / score_s:.2f}x (target >= 1x)")
+    (small_score, small_rosbags), (long_score, long_rosbags) = per_message
+    print(f"  cost per message, long bag / small bags: mtaps score {long_score / small_score:.2f}, "
+          f"rosbags {long_rosbags / small_rosbags:.2f} (linear growth: near or below 1)")
 
 
 def main():
@@ -181,12 +259,18 @@ def main():
     parser.add_argument("--messages", type=int, default=30_000, help="Actions per live run (default 30000)")
     parser.add_argument("--rates", type=int, nargs="+", default=[5000, 10000, 20000, 0],
                         help="publisher rates of the live runs, msg/s, 0 = flat out (default 5000 10000 20000 0)")
-    parser.add_argument("--trials", type=int, default=4, help="trials of the headless run to score (default 4)")
-    parser.add_argument("--domain", type=int, default=87, help="ROS_DOMAIN_ID of the live run (default 87)")
+    parser.add_argument("--kills", type=int, default=5, help="kill -9 runs of the crash-loss part (default 5)")
+    parser.add_argument("--crash-rate", type=int, default=1000, help="Actions/s while killing (default 1000)")
+    parser.add_argument("--flush-period", type=float, default=0.5, help="the recorder's flush_period (default 0.5)")
+    parser.add_argument("--long-episodes", type=int, default=4000, help="episodes of the long bag (default 4000)")
+    parser.add_argument("--skip-recording", action="store_true", help="skip the recording throughput part")
+    parser.add_argument("--domain", type=int, default=87, help="ROS_DOMAIN_ID of the live runs (default 87)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp, hold_domain(args.domain):
-        bench_recording(Path(tmp), args.messages, args.rates, args.domain)
-        bench_scoring(Path(tmp), args.trials)
+        if not args.skip_recording:
+            bench_recording(Path(tmp), args.messages, args.rates, args.domain)
+        bench_crash_loss(Path(tmp), args.kills, args.crash_rate, args.flush_period, args.domain)
+        bench_scoring(Path(tmp), args.long_episodes)
 
 
 if __name__ == "__main__":

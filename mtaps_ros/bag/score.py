@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mtaps_ros.bag.session import ARRIVE, ABSTAIN, BagError, presence, present_during
+from mtaps_ros.bag.session import ARRIVE, ABSTAIN, BagError, presence
 
 MAX_LEGEND_ENTRIES = 12
 
@@ -50,14 +50,17 @@ def agent_q(status):
 
 def q_difference_by_episode(statuses, true_q, grid, episodes):
     """The Q-difference of the last LearnerStatus of each episode (NaN where an episode has none): what
-    the runner measures at each episode's end."""
+    the runner measures at each episode's end, with its own function on the batch of those tables."""
     from mtaps_ros.core.gridworld import q_difference
 
     last = {}
     for status in statuses:
         last[status.episode] = status
-    return np.array([float(q_difference(agent_q(last[e]), true_q, grid)) if e in last else np.nan
-                     for e in range(episodes)])
+    measured = [episode for episode in range(episodes) if episode in last]
+    result = np.full(episodes, np.nan)
+    if measured:
+        result[measured] = q_difference(np.stack([agent_q(last[e]) for e in measured]), true_q, grid)
+    return result
 
 
 def switch_episodes(events):
@@ -82,11 +85,15 @@ def optimal_actions(true_q):
     return true_q >= true_q.max(axis=1, keepdims=True) - OPTIMAL_TOLERANCE
 
 
-def steps_present(transitions, spans):
-    return sum(present_during(spans, t.episode) for t in transitions)
+def steps_present(episode_steps, spans):
+    """The steps of the episodes a teacher was present in (from `first` up to, not including, `end`)."""
+    present = np.zeros(len(episode_steps), dtype=bool)
+    for first, end in spans:
+        present[first:end] = True
+    return int(episode_steps[present].sum())
 
 
-def teacher_stats(session, true_q):
+def teacher_stats(session, true_q, episode_steps):
     """Per teacher: feedback count (ABSTAIN not counted), rate per step present, agreement of its feedback
     with the optimal policy (+1 on an optimal action, -1 on another), and w_n when it was merged."""
     optimal = optimal_actions(true_q)
@@ -102,7 +109,7 @@ def teacher_stats(session, true_q):
     stats = {}
     for teacher in list(spans) + [t for t in judged if t not in spans]:
         given = judged.get(teacher, [])
-        steps = steps_present(session.transitions, spans.get(teacher, []))
+        steps = steps_present(episode_steps, spans.get(teacher, []))
         agree = [(f.value > 0) == optimal[f.state, f.action] for f in given]
         stats[teacher] = {
             "feedback_count": len(given),
@@ -140,7 +147,7 @@ def score_session(session):
         "episode_steps": steps.tolist(),
         "cumulative_reward": np.cumsum(rewards).tolist(),
         "q_difference": [None if np.isnan(v) else float(v) for v in q_diff],
-        "teachers": teacher_stats(session, true_q),
+        "teachers": teacher_stats(session, true_q, steps),
         "switches": dips,
         "switch_dip_mean": float(np.mean([d["dip"] for d in dips])) if dips else None,
     }

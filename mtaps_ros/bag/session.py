@@ -1,5 +1,7 @@
 """A recorded session as the scorer, the comparer and the teacher fitter see it: the decoded messages of
 one bag, grouped by topic. Shared so that the three read a bag, and judge a bad one, the same way."""
+import contextlib
+import gc
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -93,12 +95,27 @@ def session_from_messages(path, messages, cut=None):
                    events=kept[TOPIC_EVENTS], cut=cut, malformed=malformed)
 
 
+@contextlib.contextmanager
+def collector_paused():
+    """Python's cyclic garbage collector off while a bag is decoded: decoded messages are tuples, lists and
+    strings without cycles, and the collector's passes over the growing list took a third of decoding a
+    long bag (bench/bag_io.py)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 def load_session(path):
     """Read a bag (a directory or a bare .mcap) into a Session. A file cut short is read up to the cut and
     says so in `cut`; anything unreadable is a BagError naming the file."""
     try:
         reader = BagReader(path, FastDecoderFactory())
-        messages = [(m.topic, m.message) for m in reader.messages(SCORED_TOPICS)]
+        with collector_paused():
+            messages = [(m.topic, m.message) for m in reader.messages(SCORED_TOPICS)]
     except BagReadError as error:
         raise BagError(str(error)) from None
     except Exception as error:  # a decoder meeting garbage raises whatever struct or the codec raises
