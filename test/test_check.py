@@ -1,5 +1,5 @@
 """`mtaps check` (bag/check.py), our equivalent of `mcap doctor --strict-message-order`: it passes the bags our
-writer writes, compressed or not, and fails, naming the problem, on each defect readers trip over: messages
+writer writes, compressed or not (and rosbags and the mcap indexed reader read them all), and fails, naming the problem, on each defect readers trip over: messages
 out of log-time order, unindexed or unchunked files, statistics that disagree, a file never closed."""
 import struct
 import subprocess
@@ -9,10 +9,11 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from conftest import VENV
 from test_bag_io import T0, sample_messages, write_sample
+from test_readers import mcap_indexed, ours, rosbags
 
 from mtaps_ros.bag import mcapfile
 from mtaps_ros.bag.check import check_bag
-from mtaps_ros.bag.reader import BagReader
+from mtaps_ros.bag.reader import BagReader, resolve_mcap
 from mtaps_ros.bag.writer import BagWriter
 
 MTAPS = VENV / "bin" / "mtaps"
@@ -38,6 +39,7 @@ def test_our_bags_pass_chunked_small_or_large_compressed_or_not(tmp_path, compre
         reader = BagReader(bag)
         assert len(list(reader.messages())) == len(sample_messages())
         assert set(reader.chunk_compressions) == {"" if compression == "none" else compression}
+        assert sorted(rosbags(bag)) == sorted(ours(bag)) == sorted(mcap_indexed(resolve_mcap(bag)))
 
 
 def test_messages_out_of_log_time_order_fail(tmp_path):

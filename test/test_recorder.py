@@ -85,3 +85,17 @@ def test_recorder_refuses_an_existing_bag_and_explains_its_parameters(processes,
                                env=processes.env, timeout=30).stdout
     for name in ("output", "topic_prefix", "poll_period", "flush_period"):
         assert name in help_text
+
+
+def test_the_reorder_window_releases_old_messages_in_receive_time_order():
+    """In-process: what the recorder writes at each flush (nodes/recorder.py ReorderWindow)."""
+    from mtaps_ros.nodes.recorder import ReorderWindow
+
+    window = ReorderWindow(window_ns=100)
+    for topic, received in (("/a", 10), ("/a", 50), ("/a", 180), ("/b", 20), ("/b", 60), ("/a", 60)):
+        window.add(topic, b"", received, received)
+    released = window.release(now_ns=200)          # received before 100
+    assert [(topic, received) for received, _, topic, _ in released] == [("/a", 10), ("/b", 20), ("/a", 50),
+                                                                         ("/b", 60), ("/a", 60)]
+    assert window.release(now_ns=250) == []         # 180 is still inside the window
+    assert [received for received, *_ in window.release()] == [180]   # closing: everything
