@@ -16,8 +16,8 @@
    best of 5 runs interleaved, and the ratio (target >= 1x on both), plus the cost per message of each
    (linear growth: the long bag's cost per message near the small bags').
 
-Usage: .venv/bin/python bench/bag_io.py [--messages N] [--rates R ...] [--kills K] [--long-episodes E]
-       [--skip-recording] [--domain ID]"""
+Usage: .venv/bin/python bench/bag_io.py [--parts recording crash scoring] [--messages N] [--rates R ...]
+       [--kills K] [--crash-rate R] [--flush-period P] [--long-episodes E] [--domain ID]"""
 import argparse
 import fcntl
 import os
@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(sys.prefix)
 PUBLISHER = ROOT / "test" / "bag_publisher.py"
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+PARTS = ["recording", "crash", "scoring"]
 
 
 def cpu_seconds(pid):
@@ -263,14 +264,16 @@ def main():
     parser.add_argument("--crash-rate", type=int, default=1000, help="Actions/s while killing (default 1000)")
     parser.add_argument("--flush-period", type=float, default=0.5, help="the recorder's flush_period (default 0.5)")
     parser.add_argument("--long-episodes", type=int, default=4000, help="episodes of the long bag (default 4000)")
-    parser.add_argument("--skip-recording", action="store_true", help="skip the recording throughput part")
+    parser.add_argument("--parts", nargs="+", choices=PARTS, default=PARTS, help="what to measure (default: all)")
     parser.add_argument("--domain", type=int, default=87, help="ROS_DOMAIN_ID of the live runs (default 87)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp, hold_domain(args.domain):
-        if not args.skip_recording:
+        if "recording" in args.parts:
             bench_recording(Path(tmp), args.messages, args.rates, args.domain)
-        bench_crash_loss(Path(tmp), args.kills, args.crash_rate, args.flush_period, args.domain)
-        bench_scoring(Path(tmp), args.long_episodes)
+        if "crash" in args.parts:
+            bench_crash_loss(Path(tmp), args.kills, args.crash_rate, args.flush_period, args.domain)
+        if "scoring" in args.parts:
+            bench_scoring(Path(tmp), args.long_episodes)
 
 
 if __name__ == "__main__":

@@ -76,7 +76,7 @@ def test_a_file_cut_inside_a_message_recovers_every_message_before_it(processes,
         (bag / f"{bag.name}_0.mcap").write_bytes(data[: data.find(payload) + len(payload) // 2])
         report = run_recover(processes, bag)
         assert list(BagReader(bag).messages(raw=True)) == whole[:index]
-        assert (f"bytes of an incomplete record at the end (an uncompressed chunk cut after " in report
+        assert ("bytes of an incomplete record at the end (an uncompressed chunk cut after " in report
                 and f"; its {index} whole messages kept, then one message on {whole[index].topic} cut)" in report)
         assert rosbags_count(bag) == index
         assert BagReader(bag).topics()["/mtaps/env/info"].type_hash.startswith("RIHS01_")

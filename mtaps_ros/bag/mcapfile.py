@@ -24,7 +24,6 @@ MESSAGE_RECORD_HEAD = struct.Struct("<BQHIQQ")      # both, as a Message record 
 FOOTER_SIZE = RECORD_HEAD.size + 8 + 8 + 4
 # A Chunk's content before its records: start time, end time, uncompressed size, CRC, then compression (string)
 CHUNK_FIXED = struct.Struct("<QQQI")
-COMPRESSIONS = ("", "zstd", "lz4")
 
 PARSERS = {Opcode.HEADER: Header.read, Opcode.FOOTER: Footer.read, Opcode.SCHEMA: Schema.read,
            Opcode.CHANNEL: Channel.read, Opcode.CHUNK: Chunk.read, Opcode.MESSAGE_INDEX: MessageIndex.read,
