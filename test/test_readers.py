@@ -1,7 +1,7 @@
 """Every reader people use opens every kind of bag we make, with every message: a live `mtaps session
 --record` bag, a headless `mtaps experiment --record` bag, the output of `mtaps recover` after a recorder was
 killed with kill -9, and the committed bags/sample. The readers: rosbags at its current release (directory,
-bare .mcap, and a `rosbags-convert` round trip through sqlite3), the `mcap` library's indexed reader in
+bare .mcap, and `rosbags-convert` round trips through sqlite3 and ROS 1), the `mcap` library's indexed reader in
 log-time order, our `mtaps check` (as `mcap doctor --strict-message-order`), and Foxglove's
 @mcap/core McapIndexedReader with @foxglove/rosmsg2-serialization when node is here
 (tools/install_node_readers.sh installs them; the test says why when it skips)."""
@@ -57,6 +57,17 @@ def rosbags_converted(bag, tmp_path):
     return rosbags(converted)
 
 
+def rosbags_converted_to_ros1(bag, tmp_path):
+    """rosbags-convert to a ROS 1 bag, read back and deserialized by rosbags: (topic, log time) only, as the
+    bytes are ROS 1's serialization then."""
+    converted = tmp_path / f"{Path(bag).name}.bag"
+    done = subprocess.run([VENV / "bin" / "rosbags-convert", "--src", bag, "--dst", converted],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    with AnyReader([converted]) as reader:
+        return [(c.topic, t) for c, t, raw in reader.messages() if reader.deserialize(raw, c.msgtype) is not None]
+
+
 def mcap_indexed(path):
     """The `mcap` library's indexed reader (summary, chunk and message indexes), in log-time order, decoded."""
     with open(path, "rb") as stream:
@@ -100,6 +111,7 @@ def assert_every_reader_reads_it_all(bag, tmp_path, foxglove_reader):
         got = read()
         assert in_time_order(got), name
         assert sorted(got) == sorted(expected), name
+    assert sorted(rosbags_converted_to_ros1(bag, tmp_path)) == sorted((topic, t) for topic, t, _ in expected)
     return readers
 
 
