@@ -12,9 +12,9 @@
    the oldest of them was sent (the guarantee: at most P).
 3. Scoring. `mtaps score` (mtaps_ros.bag.score.score_bags: reading, decoding, scoring) against rosbags
    reading and decoding every message of the same bags, on the 120 trial bags of a full fig2a
-   `mtaps experiment --record` run and on one long bag (`--trials 1 --episodes 4000`): bag msg/s of each,
-   best of 5 runs interleaved, and the ratio (target >= 1x on both), plus the cost per message of each
-   (linear growth: the long bag's cost per message near the small bags').
+   `mtaps experiment --record` run and on long bags (`--trials 1 --episodes 1000, 2000, 4000`): bag msg/s
+   of each, best of 5 runs interleaved, and the ratio (target >= 1x on all), plus the cost per message of
+   each against the small bags' (linear growth: flat as the bag grows).
 
 Usage: .venv/bin/python bench/bag_io.py [--parts recording crash scoring] [--messages N] [--rates R ...]
        [--kills K] [--crash-rate R] [--flush-period P] [--long-episodes E] [--domain ID]"""
@@ -224,10 +224,11 @@ def bench_scoring(work, long_episodes, runs=5):
     from mtaps_ros.bag.reader import BagReader
     from mtaps_ros.bag.score import score_bags
 
-    sets = [("120 trial bags, fig2a --record", *experiment_bags(work, "small")),
-            (f"one long bag, --trials 1 --episodes {long_episodes}",
-             *experiment_bags(work, "long", "--trials", "1", "--episodes", str(long_episodes),
-                              "--conditions", "dm_taps"))]
+    sets = [("120 trial bags, fig2a --record", *experiment_bags(work, "small"))]
+    for episodes in (long_episodes // 4, long_episodes // 2, long_episodes):    # the cost's growth
+        sets.append((f"one long bag, --trials 1 --episodes {episodes}",
+                     *experiment_bags(work, f"long{episodes}", "--trials", "1", "--episodes", str(episodes),
+                                      "--conditions", "dm_taps")))
     print(f"scoring: mtaps score (read, decode, score) against rosbags (read, decode every message), "
           f"best of {runs}, interleaved")
     per_message = []
@@ -250,9 +251,11 @@ def bench_scoring(work, long_episodes, runs=5):
         print(f"    rosbags read+decode: {rosbags_s:6.3f} s ({total / rosbags_s:7.0f} msg/s, "
               f"{rosbags_s / total * 1e6:5.1f} us/msg; runs {min(rosbags_runs):.2f}-{max(rosbags_runs):.2f} s)")
         print(f"    ratio {rosbags_s / score_s:.2f}x (target >= 1x)")
-    (small_score, small_rosbags), (long_score, long_rosbags) = per_message
-    print(f"  cost per message, long bag / small bags: mtaps score {long_score / small_score:.2f}, "
-          f"rosbags {long_rosbags / small_rosbags:.2f} (linear growth: near or below 1)")
+    (small_score, small_rosbags), *longs = per_message
+    print("  cost per message against the small bags' (linear growth: flat, near or below 1), long bags of "
+          f"{long_episodes // 4}, {long_episodes // 2}, {long_episodes} episodes:")
+    print(f"    mtaps score {', '.join(f'{score / small_score:.2f}' for score, _ in longs)}; "
+          f"rosbags {', '.join(f'{other / small_rosbags:.2f}' for _, other in longs)}")
 
 
 def main():
