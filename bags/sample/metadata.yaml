@@ -4,9 +4,9 @@ rosbag2_bagfile_information:
   relative_file_paths:
   - sample_0.mcap
   starting_time:
-    nanoseconds_since_epoch: 1797328245864769921
+    nanoseconds_since_epoch: 1797330421096004718
   duration:
-    nanoseconds: 3319440168
+    nanoseconds: 8465604169
   message_count: 312
   topics_with_message_count:
   - topic_metadata:
@@ -76,7 +76,7 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_4cc63e66adce689c2eb6a865ed81abed6a6c41c0563a654c79bc6c0efa622138
     message_count: 1
   - topic_metadata:
-      name: /mtaps/teachers/biased_right/alive
+      name: /mtaps/teachers/biased_left/alive
       type: std_msgs/msg/Empty
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
@@ -87,7 +87,7 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
     message_count: 0
   - topic_metadata:
-      name: /mtaps/teachers/biased_left/alive
+      name: /mtaps/teachers/biased_right/alive
       type: std_msgs/msg/Empty
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
@@ -102,9 +102,9 @@ rosbag2_bagfile_information:
   files:
   - path: sample_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797328245864769921
+      nanoseconds_since_epoch: 1797330421096004718
     duration:
-      nanoseconds: 3319440168
+      nanoseconds: 8465604169
     message_count: 312
   custom_data: null
   ros_distro: jazzy
