@@ -4,9 +4,9 @@ rosbag2_bagfile_information:
   relative_file_paths:
   - sample_0.mcap
   starting_time:
-    nanoseconds_since_epoch: 1797084455534864318
+    nanoseconds_since_epoch: 1797330421096004718
   duration:
-    nanoseconds: 3224630945
+    nanoseconds: 8465604169
   message_count: 312
   topics_with_message_count:
   - topic_metadata:
@@ -102,9 +102,9 @@ rosbag2_bagfile_information:
   files:
   - path: sample_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797084455534864318
+      nanoseconds_since_epoch: 1797330421096004718
     duration:
-      nanoseconds: 3224630945
+      nanoseconds: 8465604169
     message_count: 312
   custom_data: null
   ros_distro: jazzy
