@@ -25,6 +25,7 @@ class LearnerParams:
     update_f: str = "weighted"  # identity | weighted
     weight: str = "experienced"  # experienced | advantage: how w_n is measured
     first_merge: str = "weighted"  # weighted | copy (Alg. 1 as written: the first departing teacher's tables)
+    present_weight: str = "off"  # off | gate: present teachers with a running w_n < 0 stop shaping the policy
 
 
 def minmax_merge(q_global, q_teacher):
@@ -115,6 +116,7 @@ class Learner:
         entries = batch * num_states * num_actions + 1
         self._seen_next = np.full(entries, -1, dtype=np.int64)
         self._seen_reward, self._seen_bootstrap = np.zeros(entries), np.zeros(entries)
+        self._distrusted = {}  # teacher_id -> (B,) rows where `present_weight: gate` stopped its shaping
         self._refresh_views()
 
     # --- teacher events -------------------------------------------------------------------------------
@@ -143,6 +145,9 @@ class Learner:
         """Start `episode`: apply every pending event due by then, in order."""
         self.episode = int(episode)
         self._apply_due(self.episode)
+        if self.params.present_weight == "gate" and self.params.algorithm == "dm_taps":
+            self._distrusted = self.distrusted_teachers()
+            self._refresh_views()
 
     def _apply_due(self, episode):
         due = sorted(event for event in self.pending if event[0] <= episode)
@@ -187,14 +192,30 @@ class Learner:
         else:
             self.f_global += np.maximum(weight, 0.0)[:, None, None] * slot.f
 
-    def teacher_weight(self, slot):
-        """w_n of a teacher's tables, (B,), by the `weight` option."""
+    def teacher_weight(self, slot, experienced_q=None):
+        """w_n of a teacher's tables, (B,), by the `weight` option (experienced_q: the values to judge by,
+        when already computed)."""
         if self.params.weight == "advantage":
             return agreement_weight(slot.f, slot.q)
+        return experienced_weight(slot.f, self.experienced_q() if experienced_q is None else experienced_q)
+
+    def experienced_q(self):
+        """experienced_values() of every transition tried so far, (B, S, A)."""
         shape = self.q_global.shape
-        return experienced_weight(slot.f, experienced_values(
-            self._seen_next[:-1].reshape(shape), self._seen_reward[:-1].reshape(shape),
-            self._seen_bootstrap[:-1].reshape(shape)))
+        return experienced_values(self._seen_next[:-1].reshape(shape), self._seen_reward[:-1].reshape(shape),
+                                  self._seen_bootstrap[:-1].reshape(shape))
+
+    def distrusted_teachers(self):
+        """`present_weight: gate`, beyond the paper: per present teacher, the rows (B,) whose running w_n
+        (teacher_weight() of its tables so far) is below 0. Those rows' policies are not shaped by it until
+        its w_n recovers; a teacher with nothing judged (w_n = 0) keeps shaping. Recomputed at episode
+        starts only; a teacher arriving later in the episode shapes until the next one."""
+        if not self.teachers:
+            return {}
+        experienced_q = None if self.params.weight == "advantage" else self.experienced_q()
+        distrusted = {teacher_id: self.teacher_weight(slot, experienced_q) < 0
+                      for teacher_id, slot in self.teachers.items()}
+        return {teacher_id: rows for teacher_id, rows in distrusted.items() if rows.any()}
 
     def present_teachers(self):
         return list(self.teachers)
@@ -208,7 +229,17 @@ class Learner:
         """The feedback tables that shape the policy now (plain: the one shared F)."""
         if self.params.algorithm == "plain" or not self.teachers:
             return [self.f_global]
-        return [slot.f for slot in self.teachers.values()]
+        tables = [slot.f for slot in self.teachers.values()]
+        return tables + [self.f_global] if self.feedback_gates() else tables
+
+    def feedback_gates(self):
+        """Per feedback_tables() entry, the rows (B,) it shapes; [] when every table shapes every row.
+        With `present_weight: gate`: a present teacher shapes the rows that trust it, and F_g (as when no
+        teacher is present) the rows that trust none of the present teachers."""
+        if self.params.algorithm == "plain" or not any(t in self._distrusted for t in self.teachers):
+            return []
+        trusted = [~self._distrusted[t] if t in self._distrusted else np.ones(self.batch, bool) for t in self.teachers]
+        return trusted + [~np.logical_or.reduce(trusted)]
 
     def policy(self, states):
         """pi over actions for each row's state: (B, A)."""
@@ -218,6 +249,8 @@ class Learner:
         """policy() of the flat cells b * S + s (the runner computes them once a step)."""
         q = self._acting_by_cell.take(cells, axis=0)
         deltas = [f.take(cells, axis=0) for f in self._feedback_by_cell]
+        if self._gates_by_cell:
+            deltas = [delta * gate.take(cells, axis=0) for delta, gate in zip(deltas, self._gates_by_cell)]
         return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
 
     def _refresh_views(self):
@@ -225,6 +258,8 @@ class Learner:
         (the tables themselves are only ever updated in place)."""
         self._acting_by_cell = self._by_cell(self.acting_q())
         self._feedback_by_cell = [self._by_cell(f) for f in self.feedback_tables()]
+        self._gates_by_cell = [np.repeat(gate, self.num_states).astype(float)[:, None]
+                               for gate in self.feedback_gates()]
         updated = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
         self._updated_q = [(q.reshape(-1), self._by_cell(q)) for q in updated.values()]
 

@@ -66,6 +66,10 @@ LEARNER_NODE = (
           "or its tables copied in, Q_g = Q_n and F_g = F_n, as Alg. 1 is written (copy)",
           choices=("weighted", "copy")),
     Param("tables_file", STRING, "", "npz of the global tables, loaded at start and saved on exit ('' = none)"),
+    Param("present_weight", STRING, "off", "beyond the paper: off (a present teacher always shapes the policy) or "
+          "gate (at each episode start a present teacher whose running w_n, by `weight`, is below 0 stops "
+          "shaping it until w_n recovers; where no present teacher is trusted, F_g shapes it)",
+          choices=("off", "gate")),
 )
 
 # Set by `mtaps session` on the live learner alone; not part of a config's learner section.
