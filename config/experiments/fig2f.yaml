@@ -2,7 +2,8 @@
 # env_b, theta=.01, L=.9, A=1, 100 episodes, 40 trials; the learner as in fig2a-c. Conditions: naive and
 # single (plain Policy Shaping, single taught by the perfect oracle throughout), dm_taps with the weighted
 # UPDATEF (w_n `experienced`), with `identity`, with the old w_n (`advantage`), with Alg. 1's copy of the
-# first departing teacher (`alg1`), and plain Q-learning with no teacher.
+# first departing teacher (`alg1`), with the running w_n
+# gating the present teachers (`gate`: present_weight, beyond the paper), and plain Q-learning with no teacher.
 /**:
   ros__parameters:
     map: env_b
@@ -39,5 +40,6 @@ mtaps:
       dm_taps_identity: {algorithm: dm_taps, update_f: identity, teachers: [perfect, adversary]}
       dm_taps_advantage: {algorithm: dm_taps, update_f: weighted, weight: advantage, teachers: [perfect, adversary]}
       dm_taps_alg1: {algorithm: dm_taps, update_f: weighted, first_merge: copy, teachers: [perfect, adversary]}
+      dm_taps_gate: {algorithm: dm_taps, update_f: weighted, present_weight: gate, teachers: [perfect, adversary]}
       single: {algorithm: plain, teachers: [perfect_always]}
       q_learning: {algorithm: plain, teachers: []}
