@@ -7,10 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mtaps_ros.core import experiment
 from mtaps_ros.core.config import config_dir, load_config
 from mtaps_ros.core.learner import Learner, LearnerParams
 from mtaps_ros.core.policy import shaped_policy
+from test_core_weights import measure_tool
 
 GATE = LearnerParams(algorithm="dm_taps", learning_rate=0.5, gamma=0.9, present_weight="gate")
 TRIALS, EPISODES, SEED = 12, 60, 3  # the configs' 100 episodes scaled to 60: (g)'s teachers leave at 30
@@ -84,35 +84,23 @@ def test_the_gate_off_takes_the_ungated_path():
     assert learner.feedback_gates() == [] and learner.feedback_tables() == [learner.teachers["bad"].f]  # ... is not
 
 
-class GateRecorder(Learner):
-    """The runner's Learner, keeping at each episode start the rows distrusting each present teacher."""
-    log = []
-
-    def begin_episode(self, episode):
-        super().begin_episode(episode)
-        if self.params.present_weight == "gate":
-            GateRecorder.log.append((episode, self.distrusted_teachers()))
-
-
-def run(panel, name, present_weight, monkeypatch):
-    """Rewards and Q-differences (trials, episodes) of a reduced condition, with its gate log."""
+def run(panel, name, present_weight):
+    """A reduced condition's result and its gate log (tools/measure.py's run_with_gate_log)."""
     config = load_config(config_dir() / "experiments" / f"{panel}.yaml")
     condition = config.conditions[name]
     config = replace(config, conditions={name: replace(condition, learner=replace(condition.learner,
                                                                                   present_weight=present_weight))})
-    monkeypatch.setattr(experiment, "Learner", GateRecorder)
-    GateRecorder.log = []
-    result = experiment.run_condition(config, name, trial_ids=range(TRIALS), episodes=EPISODES, seed=SEED)
-    return result, list(GateRecorder.log)
+    return measure_tool().run_with_gate_log(config, name, TRIALS, SEED, episodes=EPISODES)
 
 
-def test_g_the_gate_drops_the_adversary_beside_a_perfect_teacher_and_beats_naive_and_dm_taps(monkeypatch):
-    gated, log = run("fig2g", "dm_taps_gate", "gate", monkeypatch)
-    others = {name: run("fig2g", name, "off", monkeypatch)[0] for name in ("naive", "dm_taps")}
+def test_g_the_gate_drops_the_adversary_beside_a_perfect_teacher_and_beats_naive_and_dm_taps():
+    gated, log = run("fig2g", "dm_taps_gate", "gate")
+    others = {name: run("fig2g", name, "off")[0] for name in ("naive", "dm_taps")}
     leave = EPISODES // 2
-    for episode, distrusted in log[5:leave]:  # from episode 5 on: the adversary out of every trial, never the perfect
-        assert distrusted["adversary"].all() and "perfect" not in distrusted, (episode, distrusted)
-    assert sum(rows.sum() for _, distrusted in log[:5] for rows in distrusted.get("perfect", [])) <= TRIALS // 4
+    # from episode 5 on: the adversary out of every trial, the perfect teacher out of none
+    for episode, distrusted in enumerate(log[5:leave], start=5):
+        assert distrusted["adversary"].all() and not distrusted["perfect"].any(), (episode, distrusted)
+    assert sum(distrusted["perfect"].sum() for distrusted in log[:5]) <= TRIALS // 4
     for name, other in others.items():
         for span in (slice(0, leave), slice(0, EPISODES)):  # while both are present, and over the whole run
             gate_sum, other_sum = gated.rewards[:, span].sum(axis=1), other.rewards[:, span].sum(axis=1)
@@ -121,11 +109,11 @@ def test_g_the_gate_drops_the_adversary_beside_a_perfect_teacher_and_beats_naive
             assert gap > 3 * standard_error, (name, span, gap, standard_error)
 
 @pytest.mark.parametrize("panel, name", [("fig2a", "dm_taps"), ("fig2d", "dm_taps")])
-def test_trials_the_gate_never_touches_are_bit_identical_to_the_gate_off(panel, name, monkeypatch):
-    gated, log = run(panel, name, "gate", monkeypatch)
-    ungated, _ = run(panel, name, "off", monkeypatch)
+def test_trials_the_gate_never_touches_are_bit_identical_to_the_gate_off(panel, name):
+    gated, log = run(panel, name, "gate")
+    ungated, _ = run(panel, name, "off")
     touched = np.zeros(TRIALS, bool)
-    for _, distrusted in log:
+    for distrusted in log:
         for rows in distrusted.values():
             touched |= rows
     assert 0 < touched.sum() < TRIALS, touched  # both kinds of trial are there to compare

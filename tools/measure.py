@@ -7,8 +7,11 @@
   claim3    the paper's claim 3 (the single - dm_taps Q-difference gap shrinks from fig2a to fig2b) at
             several episode counts and learning rates.
   move-cost fig2a-c and the merge experiments with the -0.5 move cost also on the move into a goal or hole.
+  present   `present_weight: gate` (beyond the paper) on (f) and (g) against naive and dm_taps: the reward per
+            episode while the adversary is present and after it left, the cumulative reward, and how many
+            trials distrust each teacher while it is present; and the gate on the other panels' dm_taps.
 
-Usage: .venv/bin/python tools/measure.py {weights,merge,claim3,move-cost} [--trials N] [--seed S]"""
+Usage: .venv/bin/python tools/measure.py {weights,merge,claim3,move-cost,present} [--trials N] [--seed S]"""
 import argparse
 from dataclasses import replace
 
@@ -16,7 +19,9 @@ import numpy as np
 
 from mtaps_ros.core.config import Condition, config_dir, resolve_map
 from mtaps_ros.core.config import load_config
+from mtaps_ros.core import experiment
 from mtaps_ros.core.experiment import run_condition, teacher_schedule
+from mtaps_ros.core.learner import Learner
 from mtaps_ros.core.teachers import TeacherParams
 
 EXPERIMENTS = config_dir() / "experiments"
@@ -25,6 +30,8 @@ TEACHER_KINDS = ("perfect", "adversarial", "random", "biased_left", "biased_righ
 BIASED_ROWS = {"env_b": (0, 1)}  # as fig2c: env_b's biased teachers judge only the rows where the side is chosen
 MERGE_PANELS = ("fig2d", "fig2e", "fig2f", "fig2g")
 FIGURE2_PANELS = ("fig2a", "fig2b", "fig2c")
+GATE_PANELS = ("fig2f", "fig2g")
+GATE_CONDITIONS = ("naive", "dm_taps", "dm_taps_gate", "single", "q_learning")
 
 
 class MergedWeights:
@@ -140,9 +147,71 @@ def move_cost_tables(args):
     merge_tables(args, move_cost=True)
 
 
+class GateLog(Learner):
+    """The runner's Learner, keeping at each episode start the trials (B,) distrusting each present teacher."""
+    log = []
+
+    def begin_episode(self, episode):
+        super().begin_episode(episode)
+        if self.params.present_weight == "gate":
+            rows = self.distrusted_teachers()
+            GateLog.log.append({teacher_id: rows.get(teacher_id, np.zeros(self.batch, bool))
+                                for teacher_id in self.teachers})
+
+
+def run_with_gate_log(config, name, trials, seed, episodes=None):
+    """run_condition() and the gate's decisions: (result, [{teacher_id: trials distrusting it}] per episode
+    start with a teacher present; [] with the gate off)."""
+    original, experiment.Learner = experiment.Learner, GateLog
+    GateLog.log = []
+    try:
+        result = run_condition(config, name, trial_ids=range(trials), episodes=episodes, seed=seed)
+    finally:
+        experiment.Learner = original
+    return result, [entry for entry in GateLog.log if entry]
+
+
+def present_tables(args):
+    for panel in GATE_PANELS:
+        config = load_config(EXPERIMENTS / f"{panel}.yaml")
+        gated = config.conditions["dm_taps_gate"]
+        adversary = next(i for i in gated.teachers if config.teachers[i].model == "adversarial")
+        join, leave = next(span for i, *span in teacher_schedule(config, gated, config.episodes) if i == adversary)
+        print(f"\n{panel} ({args.trials} trials, seed {args.seed}; the adversary is present for episodes "
+              f"{join}-{leave - 1}, 'after' = episodes {leave}-{config.episodes - 1})\n")
+        print("| condition | reward per episode, adversary present | after | cumulative reward |")
+        print("| --- | --- | --- | --- |")
+        logs = {}
+        for name in GATE_CONDITIONS:
+            result, logs[name] = run_with_gate_log(config, name, args.trials, args.seed)
+            rewards = result.rewards
+            print(f"| {name} | {mean_sem(rewards[:, join:leave].mean(1))} | {mean_sem(rewards[:, leave:].mean(1))} | "
+                  f"{mean_sem(rewards.sum(1))} |")
+        print()
+        for teacher_id in gated.teachers:
+            shares = [entry[teacher_id].mean() for entry in logs["dm_taps_gate"] if teacher_id in entry]
+            print(f"- {teacher_id}: distrusted in {np.mean(shares):.1%} of trial-episodes over its {len(shares)} "
+                  f"episodes present; in {max(shares):.0%} of the trials at most in one episode")
+    print(f"\nThe gate on the other panels' dm_taps ({args.trials} trials, seed {args.seed})\n")
+    print("| panel | cumulative reward, gate off | gate on | final Q-difference, off | on |")
+    print("| --- | --- | --- | --- | --- |")
+    for panel in (*FIGURE2_PANELS, "fig2d", "fig2e"):
+        config = load_config(EXPERIMENTS / f"{panel}.yaml")
+        condition = config.conditions["dm_taps"]
+        cells = [[], []]
+        for present_weight in ("off", "gate"):
+            gated = replace(condition, learner=replace(condition.learner, present_weight=present_weight))
+            result = run_condition(replace(config, conditions={"dm_taps": gated}), "dm_taps",
+                                   trial_ids=range(args.trials), seed=args.seed)
+            q_diff = result.q_diff[:, -1]
+            cells[0].append(mean_sem(result.rewards.sum(1)))
+            cells[1].append(f"{q_diff.mean():.4f} ± {q_diff.std() / np.sqrt(len(q_diff)):.4f}")
+        print(f"| {panel} | {' | '.join(cells[0])} | {' | '.join(cells[1])} |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=("weights", "merge", "claim3", "move-cost"))
+    parser.add_argument("what", choices=("weights", "merge", "claim3", "move-cost", "present"))
     parser.add_argument("--trials", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--maps", nargs="+", default=MAPS, help="weights: the maps (names in config/maps/)")
@@ -150,7 +219,7 @@ def main():
     parser.add_argument("--learning-rates", nargs="+", type=float, default=(0.7, 0.3), help="claim3")
     args = parser.parse_args()
     {"weights": weights_table, "merge": merge_tables, "claim3": claim3_table,
-     "move-cost": move_cost_tables}[args.what](args)
+     "move-cost": move_cost_tables, "present": present_tables}[args.what](args)
 
 
 if __name__ == "__main__":
