@@ -193,20 +193,23 @@ def present_tables(args):
             print(f"- {teacher_id}: distrusted in {np.mean(shares):.1%} of trial-episodes over its {len(shares)} "
                   f"episodes present; in {max(shares):.0%} of the trials at most in one episode")
     print(f"\nThe gate on the other panels' dm_taps ({args.trials} trials, seed {args.seed})\n")
-    print("| panel | cumulative reward, gate off | gate on | final Q-difference, off | on |")
-    print("| --- | --- | --- | --- | --- |")
+    print("| panel | cumulative reward, gate off | gate on | final Q-difference, off | on "
+          "| trial-episodes distrusted |")
+    print("| --- | --- | --- | --- | --- | --- |")
     for panel in (*FIGURE2_PANELS, "fig2d", "fig2e"):
         config = load_config(EXPERIMENTS / f"{panel}.yaml")
         condition = config.conditions["dm_taps"]
         cells = [[], []]
         for present_weight in ("off", "gate"):
             gated = replace(condition, learner=replace(condition.learner, present_weight=present_weight))
-            result = run_condition(replace(config, conditions={"dm_taps": gated}), "dm_taps",
-                                   trial_ids=range(args.trials), seed=args.seed)
+            result, log = run_with_gate_log(replace(config, conditions={"dm_taps": gated}), "dm_taps",
+                                            args.trials, args.seed)
             q_diff = result.q_diff[:, -1]
             cells[0].append(mean_sem(result.rewards.sum(1)))
             cells[1].append(f"{q_diff.mean():.4f} ± {q_diff.std() / np.sqrt(len(q_diff)):.4f}")
-        print(f"| {panel} | {' | '.join(cells[0])} | {' | '.join(cells[1])} |")
+        shares = ", ".join(f"{teacher_id} {np.mean([e[teacher_id].mean() for e in log if teacher_id in e]):.1%}"
+                           for teacher_id in condition.teachers)
+        print(f"| {panel} | {' | '.join(cells[0])} | {' | '.join(cells[1])} | {shares} |")
 
 
 def main():
