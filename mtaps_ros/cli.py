@@ -17,6 +17,7 @@ COMMANDS = {
     "play": ("mtaps_ros.bag.play", "replay a bag onto live topics, with its timing or scaled"),
     "recover": ("mtaps_ros.bag.recover", "repair a bag whose writer died without closing it"),
     "fit-teacher": ("mtaps_ros.bag.fit_teacher", "fit the Section 4 teacher model to a recorded teacher"),
+    "keys": ("mtaps_ros.core.keys_cli", "create and list teachers' secret keys in a keystore directory"),
 }
 
 

@@ -203,3 +203,26 @@ def test_core_auth_imports_no_ros_or_bags():
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)
     assert result.stdout.strip() == "[]", result.stderr
 
+
+
+def test_mtaps_keys_create_and_list(tmp_path):
+    store = tmp_path / "ks"
+    made = subprocess.run(MTAPS + ["keys", "create", str(store), "alice", "bob"], capture_output=True, text=True,
+                          timeout=60)
+    assert made.returncode == 0, made.stderr
+    listed = subprocess.run(MTAPS + ["keys", "list", str(store)], capture_output=True, text=True, timeout=60)
+    fingerprints = {line.split()[0]: line.split()[1] for line in listed.stdout.splitlines()}
+    assert fingerprints == {tid: load_key(store / f"{tid}.key").fingerprint() for tid in ("alice", "bob")}
+    secrets_ = [(store / f"{tid}.key").read_text().strip() for tid in ("alice", "bob")]
+    assert not any(s in made.stdout + listed.stdout for s in secrets_)
+    again = subprocess.run(MTAPS + ["keys", "create", str(store), "carol", "alice"], capture_output=True,
+                           text=True, timeout=60)
+    assert again.returncode == 2 and again.stderr.count("\n") == 1 and "exists already" in again.stderr
+    assert not (store / "carol.key").exists()
+    bad = subprocess.run(MTAPS + ["keys", "create", str(store), "ok", "9bad"], capture_output=True, text=True,
+                         timeout=60)
+    assert bad.returncode == 2 and "not a teacher id" in bad.stderr and not (store / "ok.key").exists()
+    (store / "bob.key").chmod(0o604)
+    refused = subprocess.run(MTAPS + ["keys", "list", str(store)], capture_output=True, text=True, timeout=60)
+    assert refused.returncode == 2 and refused.stderr.strip().endswith("chmod 600 it")
+    assert "Traceback" not in refused.stderr
