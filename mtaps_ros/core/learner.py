@@ -62,6 +62,7 @@ class Learner:
         self.merged_weights = []  # one (B,) array per merge
         self.rejected = {"feedback": 0, "transitions": 0, "events": 0}
         self._cell_offsets = np.arange(batch) * num_states
+        self._table_size = batch * num_states * num_actions
         self._refresh_views()
 
     # --- teacher events -------------------------------------------------------------------------------
@@ -152,16 +153,38 @@ class Learner:
     def policy_at(self, cells):
         """policy() of the flat cells b * S + s (the runner computes them once a step)."""
         q = self._acting_by_cell.take(cells, axis=0)
-        deltas = [f.take(cells, axis=0) for f in self._feedback_by_cell]
+        deltas = self._feedback_by_cell.take(cells, axis=1)     # (N, B, A): every present teacher in one take
         return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
 
     def _refresh_views(self):
-        """The (B * S, A) and flat views the per-step calls index, remade whenever a teacher arrives or leaves
-        (the tables themselves are only ever updated in place)."""
+        """The views the per-step calls index, remade whenever a teacher arrives or leaves (the tables
+        themselves are only ever updated in place). Separate per-teacher tables are moved into one stacked
+        (N, B, S, A) array whose rows the slots then hold as views, so that a step reads and updates all N
+        with one numpy call each instead of N: the cost of a step does not grow with the teachers."""
+        slots = list(self.teachers.values())
+        own_f = self.params.algorithm != "plain" and bool(slots)
+        own_q = own_f and self.params.q_init == "copy"
+        f_stack = self._stack_into(slots, "f") if own_f else self.feedback_tables()[0][None]
+        counts = self._stack_into(slots, "feedback_count") if slots else np.zeros((0, self.batch), np.int64)
+        self._slot_index = {teacher_id: n for n, teacher_id in enumerate(self.teachers)}
+        self._feedback_row_per_slot = own_f        # else every teacher's feedback goes to the one F (row 0)
+        self._feedback_flat, self._feedback_count_flat = f_stack.reshape(-1), counts.reshape(-1)
+        q_stack = self._stack_into(slots, "q") if own_q else (slots[-1].q if slots else self.q_global)[None]
         self._acting_by_cell = self._by_cell(self.acting_q())
-        self._feedback_by_cell = [self._by_cell(f) for f in self.feedback_tables()]
-        updated = {id(slot.q): slot.q for slot in self.teachers.values()} or {id(self.q_global): self.q_global}
-        self._updated_q = [(q.reshape(-1), self._by_cell(q)) for q in updated.values()]
+        self._feedback_by_cell = f_stack.reshape(len(f_stack), -1, self.num_actions)
+        # Q updates index the stack flat: table n's entry e is n * B*S*A + e, its cell c is n * B*S + c.
+        self._updated_q_flat, self._updated_q_by_cell = q_stack.reshape(-1), q_stack.reshape(-1, self.num_actions)
+        self._updated_q_entry_offsets = np.arange(len(q_stack))[:, None] * self._table_size
+        self._updated_q_cell_offsets = self._updated_q_entry_offsets // self.num_actions
+
+    @staticmethod
+    def _stack_into(slots, table):
+        """One stacked copy of the slots' `table` ("f", "q" or "feedback_count"); each slot's becomes its row
+        (a view), so in-place updates through either are the same update."""
+        stack = np.stack([getattr(slot, table) for slot in slots])
+        for slot, row in zip(slots, stack):
+            setattr(slot, table, row)
+        return stack
 
     def act(self, states, uniforms):
         """Actions (B,) from the shaped policy with this step's uniforms (B, 2): (u_explore, u_pick)."""
@@ -173,13 +196,38 @@ class Learner:
         """Validated feedback (B,) in {-1, 0, +1} of a present teacher: bad rows or an absent teacher are
         rejected and counted, never raised. Returns the rows accepted."""
         states, actions, values, valid = self._checked(states, actions, values, mask)
-        valid &= (np.abs(values) <= 1) & (values == np.trunc(values))
+        valid &= self._feedback_values(values)
         if teacher_id not in self.teachers:
             valid[:] = False
         self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask) & ~valid))
         if teacher_id in self.teachers:
             self.apply_feedback(teacher_id, states, actions, np.where(valid, values, 0.0))
         return valid
+
+    def feedback_step(self, teacher_ids, states, actions, values, mask=None):
+        """feedback() of N teachers on the same (state, action) rows, e.g. a lockstep step's messages, in
+        one update whatever N is: `values` is (N, B), applied in the order given, exactly as N feedback()
+        calls would be (np.add.at: in plain mode they all add to the one F). Returns the accepted (N, B).
+        For one message feedback() is faster; from two on, this is."""
+        teacher_ids = list(teacher_ids)
+        states, actions, _, rows_valid = self._checked(states, actions, 0.0, mask)
+        values = np.asarray(values, dtype=float).reshape(len(teacher_ids), self.batch)
+        present = np.array([teacher_id in self.teachers for teacher_id in teacher_ids], dtype=bool)
+        valid = rows_valid & present[:, None] & self._feedback_values(values)
+        self.rejected["feedback"] += int(np.count_nonzero(self._mask(mask) & ~valid))
+        if present.any():
+            applied = np.where(valid, values, 0.0)[present]
+            slots = np.array([self._slot_index[t] for t, here in zip(teacher_ids, present) if here])[:, None]
+            feedback_rows = slots if self._feedback_row_per_slot else np.zeros_like(slots)
+            np.add.at(self._feedback_flat, feedback_rows * self._table_size + self._entries(states, actions),
+                      applied)
+            np.add.at(self._feedback_count_flat, slots * self.batch + np.arange(self.batch), applied != 0)
+        return valid
+
+    @staticmethod
+    def _feedback_values(values):
+        """Which values are feedback: -1, 0 or +1."""
+        return (np.abs(values) <= 1) & (values == np.trunc(values))
 
     def apply_feedback(self, teacher_id, states, actions, values):
         """F_n[s, a] += value on every row (0 = nothing): the update itself, for input valid by
@@ -213,10 +261,11 @@ class Learner:
     def apply_transition_at(self, entries, rewards, bootstrap, next_cells, step):
         """apply_transition() at flat entries and next cells, with bootstrap = gamma * (1 - done) and
         step = lr * weight already made (the runner takes them from per-state tables)."""
-        for flat, by_cell in self._updated_q:
-            current = flat.take(entries)
-            target = rewards + bootstrap * np.maximum.reduce(by_cell.take(next_cells, axis=0), axis=-1)
-            flat.put(entries, current + step * (target - current))
+        entries = self._updated_q_entry_offsets + entries                  # (N, B): every updated Q at once
+        current = self._updated_q_flat.take(entries)
+        next_q = self._updated_q_by_cell.take(self._updated_q_cell_offsets + next_cells, axis=0)
+        target = rewards + bootstrap * np.maximum.reduce(next_q, axis=-1)
+        self._updated_q_flat.put(entries, current + step * (target - current))
 
     # Tables are contiguous (B, S, A); one row's (s, a) is entry (b * S + s) * A + a of the flat view.
     # take/put on those indices do what q[rows, s, a] does at a fraction of the cost of fancy indexing.

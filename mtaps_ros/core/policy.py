@@ -36,12 +36,17 @@ def feedback_policy(delta, confidence):
 def shaped_policy(q, deltas, tau, confidence):
     """pi = normalise(pi_R * prod_n pi_F(delta_n)); where the product is all zero, pi = pi_R.
 
-    `deltas` is a sequence of feedback tables' rows, one per present teacher (empty: pi = pi_R).
-    pi_R's normaliser cancels, so the product starts from the unnormalised Boltzmann weights."""
+    `deltas` holds one row of feedback per present teacher, stacked on a leading axis (N, ..., A) or as a
+    sequence (N = 0: pi = pi_R). pi_R's normaliser cancels, so the product starts from the unnormalised
+    Boltzmann weights; one reduce multiplies the factors in order, pi_R first, as a loop over teachers would."""
     weights = boltzmann_weights(q, tau)
-    product = weights
-    for delta in deltas:
-        product = product * feedback_policy(delta, confidence)
+    if len(deltas) == 1:  # the usual case, and the headless runner's: no stack to build
+        product = weights * feedback_policy(deltas[0], confidence)
+    elif len(deltas):
+        factors = feedback_policy(deltas, confidence)
+        product = np.multiply.reduce(np.concatenate((weights[None], factors)), axis=0)
+    else:
+        product = weights
     total = np.add.reduce(product, axis=-1, keepdims=True)
     if np.minimum.reduce(total, axis=None) > 0:  # the usual case: no fallback, so one sum serves
         return product / total
