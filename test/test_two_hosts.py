@@ -1,0 +1,74 @@
+"""Teachers on another host: two network namespaces joined by a user-space relay with delay and loss
+(test/netns.py). env, learner and the session's observer on host A, the oracles on host B."""
+import statistics
+import subprocess
+import sys
+
+import pytest
+
+import netns
+from two_host_sessions import cut_and_restore, differences, lost_events, session_across, session_local
+
+DEMO = netns.Path(__file__).resolve().parent.parent / "config" / "sessions" / "demo.yaml"
+UNAVAILABLE = netns.namespaces_unavailable()
+pytestmark = pytest.mark.skipif(UNAVAILABLE is not None, reason=f"network namespaces cannot be made here: "
+                                                                f"{UNAVAILABLE}")
+
+
+@pytest.fixture
+def two_hosts(request):
+    """A link with the delay and loss given by indirect parametrization (default 30 ms, 2 % each way)."""
+    hosts = netns.TwoHosts(**getattr(request, "param", {}))
+    request.addfinalizer(hosts.down)
+    with hosts:
+        yield hosts
+    assert not hosts.exists()
+
+
+@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.02, seed=3)], indirect=True, ids=["link"])
+def test_link_delays_loses_cuts_and_restores(two_hosts):
+    rtts, lost = two_hosts.ping(100, 0.01)
+    assert 60 <= statistics.median(rtts) < 90 and lost < 15
+    two_hosts.cut()
+    assert two_hosts.ping(5, 0.01) == ([], 5)
+    two_hosts.restore()
+    assert len(two_hosts.ping(5, 0.01)[0]) >= 3
+    stats = two_hosts.stats()
+    assert stats["cut_dropped"] >= 5 and stats["a_to_b"] >= 100
+
+
+def test_leftovers_of_a_dead_run_are_removed():
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    leftover = f"{netns.PREFIX}{dead.pid}a"
+    netns.ip("netns", "add", leftover)
+    try:
+        netns.remove_leftovers()
+        assert leftover not in netns.ip("netns", "list").stdout.split()
+    finally:
+        netns.ip("netns", "del", leftover, check=False)
+
+
+@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.0)], indirect=True, ids=["link"])
+def test_a_lockstep_session_across_a_delaying_link_equals_the_local_run(two_hosts, ros_env, tmp_path):
+    code, across, _ = session_across(two_hosts, ros_env, DEMO, tmp_path)
+    assert code == 0 and across is not None
+    assert lost_events(across) == []
+    assert differences(session_local(ros_env, DEMO, tmp_path), across) == {}
+
+
+@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.02, seed=5)], indirect=True, ids=["link"])
+def test_cutting_the_link_gives_lost_within_lease_plus_one_second(two_hosts, ros_env, tmp_path):
+    measured = cut_and_restore(two_hosts, ros_env, tmp_path, cut_after_s=4.0, cut_for_s=3.0, watch_after_s=1.0)
+    assert measured["false_lost"] == 0
+    assert measured["lost_after_cut_s"] is not None and measured["lost_after_cut_s"] <= 2.0, measured
+
+
+@pytest.mark.xfail(strict=True, reason="needs the live helper's re-admission: a teacher declared LOST stays "
+                                       "merged and out for the rest of the session, and the oracle sends no new "
+                                       "ARRIVE when its liveliness and the link come back (issue 8, item 4)")
+@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.02, seed=6)], indirect=True, ids=["link"])
+def test_restoring_the_link_readmits_the_teacher(two_hosts, ros_env, tmp_path):
+    measured = cut_and_restore(two_hosts, ros_env, tmp_path, cut_after_s=4.0, cut_for_s=5.0, watch_after_s=8.0)
+    assert measured["lost_after_cut_s"] is not None
+    assert measured["readmitted_after_restore_s"] is not None, measured
