@@ -130,7 +130,8 @@ def cut_and_restore(hosts, env, out_dir, cut_after_s=6.0, cut_for_s=5.0, watch_a
     lost = [e["stamp"] for e in lost_events(log) if e["teacher_id"] == "biased_right"]
     back = [t["stamp"] for t in log["transitions"] if t["stamp"] > restored_at and "biased_right" in t["feedback_from"]]
     back += [e["stamp"] for e in log["events"] if e["kind"] == "ARRIVE" and e["stamp"] > restored_at]
-    return {"lost_after_cut_s": min(lost) - cut_at if lost else None,
+    after_cut = [stamp for stamp in lost if stamp >= cut_at]
+    return {"lost_after_cut_s": min(after_cut) - cut_at if after_cut else None,
             "false_lost": sum(stamp < cut_at for stamp in lost),
             "readmitted_after_restore_s": min(back) - restored_at if back else None,
             "steps": len(log["transitions"])}
