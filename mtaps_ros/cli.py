@@ -19,6 +19,7 @@ COMMANDS = {
     "recover": ("mtaps_ros.bag.recover", "repair a bag whose writer died without closing it"),
     "check": ("mtaps_ros.bag.check", "check that bags are ordered, indexed and consistent, as mcap doctor does"),
     "fit-teacher": ("mtaps_ros.bag.fit_teacher", "fit the Section 4 teacher model to a recorded teacher"),
+    "keys": ("mtaps_ros.core.keys_cli", "create and list teachers' secret keys in a keystore directory"),
 }
 
 
