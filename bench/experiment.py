@@ -184,7 +184,7 @@ def time_runner(config, trials):
 
 def time_panels(panels):
     """Wall time of `mtaps experiment` on each panel at full size (--jobs 2), in this process."""
-    from mtaps_ros.core import experiment_cli
+    from mtaps_ros.cli import experiment as experiment_cli
     parser = argparse.ArgumentParser()
     experiment_cli.configure(parser)
     start = time.perf_counter()

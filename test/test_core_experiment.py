@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mtaps_ros.core import experiment_cli
+from mtaps_ros.cli import experiment as experiment_cli
 from mtaps_ros.core.config import config_dir, load_config
 from mtaps_ros.core.experiment import run_condition, switch_dip
 

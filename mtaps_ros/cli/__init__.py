@@ -1,7 +1,8 @@
 """mtaps: run experiments and live sessions, teach from a terminal, and score, compare, replay, repair
 and fit teachers from recorded bags.
 
-Each subcommand lives in its own module (with `configure(parser)` and `run(args) -> int`, its docstring the
+Each subcommand lives in its own module (the commands that span layers in this package, which may import
+everything; the bag commands in mtaps_ros/bag) (with `configure(parser)` and `run(args) -> int`, its docstring the
 help text). Only the chosen one is imported, so `mtaps experiment` and `mtaps score` never load rclpy."""
 import argparse
 import importlib
@@ -9,13 +10,13 @@ import sys
 
 # subcommand -> (module, one-line summary for `mtaps --help`)
 COMMANDS = {
-    "experiment": ("mtaps_ros.core.experiment_cli", "run a Figure 2 experiment headless, over many trials"),
+    "experiment": ("mtaps_ros.cli.experiment", "run a Figure 2 experiment headless, over many trials"),
     "session": ("mtaps_ros.session", "run a live session: env, learner and oracle teachers as ROS 2 nodes"),
     "teach": ("mtaps_ros.nodes.human_teacher", "teach the learner from this terminal (+/- keys)"),
     "watch": ("mtaps_ros.monitor", "watch a live session: progress, teachers and their counts, warnings"),
     "score": ("mtaps_ros.bag.score", "score recorded sessions: rewards, Q-difference, teachers, switch dips"),
     "compare": ("mtaps_ros.bag.compare", "overlay sessions or conditions in the Figure 2 layout"),
-    "play": ("mtaps_ros.bag.play", "replay a bag onto live topics, with its timing or scaled"),
+    "play": ("mtaps_ros.cli.play", "replay a bag onto live topics, with its timing or scaled"),
     "recover": ("mtaps_ros.bag.recover", "repair a bag whose writer died without closing it"),
     "check": ("mtaps_ros.bag.check", "check that bags are ordered, indexed and consistent, as mcap doctor does"),
     "fit-teacher": ("mtaps_ros.bag.fit_teacher", "fit the Section 4 teacher model to a recorded teacher"),
