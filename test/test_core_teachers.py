@@ -5,7 +5,8 @@ import pytest
 from mtaps_ros.core.config import ConfigError, config_dir
 from mtaps_ros.core.gridworld import load_map, true_q
 from mtaps_ros.core.rng import episode_uniforms
-from mtaps_ros.core.teachers import TeacherModel, TeacherParams, good_probability, teacher_from_description
+from mtaps_ros.core.config import teacher_from_description
+from mtaps_ros.core.teachers import TeacherModel, TeacherParams, good_probability
 
 GAMMA = 0.9
 ENV_A = load_map(config_dir() / "maps" / "env_a.yaml")

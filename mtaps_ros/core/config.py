@@ -10,7 +10,7 @@ import yaml
 from mtaps_ros.core import params as param_table
 from mtaps_ros.core.gridworld import load_map
 from mtaps_ros.core.learner import LearnerParams
-from mtaps_ros.core.teachers import teacher_params
+from mtaps_ros.core.teachers import TeacherModel, teacher_params
 
 SHARED_SECTION, ENV_SECTION, LEARNER_SECTION, MTAPS_SECTION = "/**", "env_node", "learner_node", "mtaps"
 NODE_SECTIONS = (SHARED_SECTION, ENV_SECTION, LEARNER_SECTION, MTAPS_SECTION)
@@ -223,3 +223,12 @@ def scaled_schedule(teacher, episodes, configured_episodes):
     leave = -1 if teacher.leave_episode < 0 else int(round(teacher.leave_episode * scale))
     return int(round(teacher.join_episode * scale)), leave
 
+
+def teacher_from_description(description, grid, gamma, source="TeacherEvent.description"):
+    """The TeacherModel that describe() wrote, on `grid`; ConfigError naming `source` and the key when the
+    YAML is not a valid teacher."""
+    try:
+        values = yaml.safe_load(description) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"{source}: not valid YAML ({error})") from None
+    return TeacherModel(teacher_params(validate_section("teacher", values, source)), grid, gamma)

@@ -82,7 +82,7 @@ class TeacherModel:
         return np.asarray(u_give) < self.feedback_probability(episode)
 
     def describe(self):
-        """The model as YAML (TeacherEvent.description); teacher_from_description() loads it back."""
+        """The model as YAML (TeacherEvent.description); core.config.teacher_from_description() loads it back."""
         fields = asdict(self.params)
         fields["rows"] = None if self.params.rows is None else list(self.params.rows)
         return yaml.safe_dump({key: fields[key] for key in MODEL_KEYS if fields[key] is not None},
@@ -95,14 +95,3 @@ def teacher_params(values):
     if known.get("rows") is not None:
         known["rows"] = tuple(int(r) for r in known["rows"])
     return TeacherParams(**known)
-
-
-def teacher_from_description(description, grid, gamma, source="TeacherEvent.description"):
-    """The TeacherModel that describe() wrote, on `grid`; ConfigError naming `source` and the key when the
-    YAML is not a valid teacher."""
-    from mtaps_ros.core.config import ConfigError, validate_section
-    try:
-        values = yaml.safe_load(description) or {}
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{source}: not valid YAML ({error})") from None
-    return TeacherModel(teacher_params(validate_section("teacher", values, source)), grid, gamma)
