@@ -118,3 +118,17 @@ def test_every_param_has_what_a_ros_descriptor_needs():
             assert param.choices is None or param.default in param.choices
             if param.min is not None and param.default is not None and param.type in ("integer", "double"):
                 assert param.min <= param.default <= param.max, (group_name, param.name)
+
+
+def test_the_dataclasses_carry_exactly_the_tables_parameters_and_defaults():
+    """Each default is written once, in core/params.py: the dataclasses take theirs from it."""
+    from dataclasses import fields
+
+    from mtaps_ros.core import params
+    from mtaps_ros.core.learner import LearnerParams
+    from mtaps_ros.core.teachers import TeacherParams
+
+    learner = {p.name: p.default for p in params.LEARNER_NODE if p.name != "tables_file"}
+    learner["gamma"] = params.group("shared")["gamma"].default
+    assert {f.name: f.default for f in fields(LearnerParams)} == learner
+    assert {f.name: f.default for f in fields(TeacherParams)} == params.defaults("teacher")

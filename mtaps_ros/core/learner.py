@@ -6,26 +6,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mtaps_ros.core import params as param_table
 from mtaps_ros.core.policy import choose_action, shaped_policy
 
 ARRIVE, LEAVE, LOST = "arrive", "leave", "lost"
 
 
+# Defaults come from the one parameter table (core/params.py), so each is written once.
+_DEFAULT = {**param_table.defaults("learner_node"), "gamma": param_table.defaults("shared")["gamma"]}
+
+
 @dataclass(frozen=True)
 class LearnerParams:
-    algorithm: str = "dm_taps"  # dm_taps | plain
-    learning_rate: float = 0.7
-    gamma: float = 0.9
-    tau: float = 0.1
-    theta: float = 0.01
-    confidence: float = 1.0
-    q_init: str = "shared"  # shared | copy
-    f_init: str = "fresh"  # fresh | global
-    update_q: str = "identity"  # identity | minmax
-    update_f: str = "weighted"  # identity | weighted
-    weight: str = "experienced"  # experienced | advantage: how w_n is measured
-    first_merge: str = "weighted"  # weighted | copy (Alg. 1 as written: the first departing teacher's tables)
-    present_weight: str = "off"  # off | gate: present teachers with a running w_n < 0 stop shaping the policy
+    """The learner's parameters; their choices, ranges and meanings are core/params.py's LEARNER_NODE rows."""
+    algorithm: str = _DEFAULT["algorithm"]
+    learning_rate: float = _DEFAULT["learning_rate"]
+    gamma: float = _DEFAULT["gamma"]
+    tau: float = _DEFAULT["tau"]
+    theta: float = _DEFAULT["theta"]
+    confidence: float = _DEFAULT["confidence"]
+    q_init: str = _DEFAULT["q_init"]
+    f_init: str = _DEFAULT["f_init"]
+    update_q: str = _DEFAULT["update_q"]
+    update_f: str = _DEFAULT["update_f"]
+    weight: str = _DEFAULT["weight"]
+    first_merge: str = _DEFAULT["first_merge"]
+    present_weight: str = _DEFAULT["present_weight"]
 
 
 def minmax_merge(q_global, q_teacher):

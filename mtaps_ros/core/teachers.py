@@ -17,19 +17,23 @@ MODEL_KEYS = ("model", "prefer", "rows", "likelihood", "accuracy", "threshold", 
 OPTIMAL_TOLERANCE = 1e-9
 
 
+_DEFAULT = param_table.defaults("teacher")  # each default written once, in core/params.py
+
+
 @dataclass(frozen=True)
 class TeacherParams:
-    model: str = "perfect"
-    prefer: str = "right"
-    rows: tuple = None
-    likelihood: float = 0.9
-    accuracy: float = 1.0
-    threshold: str = "hard"
-    margin: float = 0.0
-    temperature: float = 0.1
-    decay: float = 1.0
-    join_episode: int = 0
-    leave_episode: int = -1
+    """A teacher's parameters; their choices, ranges and meanings are core/params.py's TEACHER rows."""
+    model: str = _DEFAULT["model"]
+    prefer: str = _DEFAULT["prefer"]
+    rows: tuple = _DEFAULT["rows"]
+    likelihood: float = _DEFAULT["likelihood"]
+    accuracy: float = _DEFAULT["accuracy"]
+    threshold: str = _DEFAULT["threshold"]
+    margin: float = _DEFAULT["margin"]
+    temperature: float = _DEFAULT["temperature"]
+    decay: float = _DEFAULT["decay"]
+    join_episode: int = _DEFAULT["join_episode"]
+    leave_episode: int = _DEFAULT["leave_episode"]
 
 
 def good_probability(action_evaluation, threshold, margin, temperature):
