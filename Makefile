@@ -34,6 +34,7 @@ demo: setup
 	$(VENV)/bin/mtaps score bags/$$name --out out/$$name
 
 test: setup
+	$(PY) -m mypy
 	$(PY) -m pytest test -q
 
 bench: setup

@@ -284,7 +284,8 @@ class TeacherGate:
 
     def describe(self) -> str:
         """One line for the session summary."""
-        who = "any teacher id" if self.allow.open else f"{len(self.allow.allowed)} allow-listed teacher(s)"
+        allowed = self.allow.allowed
+        who = "any teacher id" if allowed is None else f"{len(allowed)} allow-listed teacher(s)"
         how = "HMAC-SHA256 tags checked" if self.authenticated else "authentication OFF (trusted network)"
         return f"{who}, {how}; {self.refusals.total()} message(s) refused"
 

@@ -6,6 +6,7 @@ A map file is YAML with a `grid` block of equal-length rows over the characters 
 the episode), -0.5 otherwise; with `move_cost_on_terminal` the move into a goal or hole costs its -0.5 too
 (+0.5 and -1.5), the other reading of the paper's "-.5 for every action taken"."""
 from collections import deque
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -77,7 +78,7 @@ class GridMap:
         """The grid as EnvInfo.map_text carries it: rows joined by newlines."""
         return "\n".join(self.cells)
 
-    def states_of(self, kind):
+    def states_of(self, kind: str) -> list[int]:
         return [r * self.cols + c for r, line in enumerate(self.cells) for c, ch in enumerate(line) if ch == kind]
 
     @property
@@ -88,7 +89,7 @@ class GridMap:
     def goals(self):
         return self.states_of(GOAL)
 
-    def goals_on_side(self, side):
+    def goals_on_side(self, side: str) -> list[int]:
         """Goals left or right of the start column: what a biased teacher prefers."""
         start_col = self.start % self.cols
         if side == "left":
@@ -97,7 +98,7 @@ class GridMap:
             return [g for g in self.goals if g % self.cols > start_col]
         raise ValueError(f"side must be 'left' or 'right', not {side!r}")
 
-    def with_goals(self, goals):
+    def with_goals(self, goals: Iterable[int]) -> "GridMap":
         """The same grid where only `goals` stay goals (the others become free cells)."""
         keep = set(goals)
         cells = tuple("".join(FREE if ch == GOAL and r * self.cols + c not in keep else ch
@@ -106,7 +107,7 @@ class GridMap:
                        move_cost_on_terminal=self.move_cost_on_terminal)
 
 
-def parse_map(text, name="map", source="<text>", move_cost_on_terminal=False):
+def parse_map(text: str, name: str = "map", source: str = "<text>", move_cost_on_terminal: bool = False) -> GridMap:
     """A GridMap from the ASCII grid `text`; MapError naming `source` for every way a grid can be wrong."""
     if not isinstance(text, str):
         raise MapError(f"{source}: the grid must be a block of text rows, not {type(text).__name__}")
@@ -135,7 +136,7 @@ def parse_map(text, name="map", source="<text>", move_cost_on_terminal=False):
     return grid
 
 
-def reachable_states(grid, start):
+def reachable_states(grid: GridMap, start: int) -> set[int]:
     """States reachable from `start` (terminal states are reached but not left)."""
     seen, queue = {start}, deque([start])
     while queue:
@@ -149,7 +150,7 @@ def reachable_states(grid, start):
     return seen
 
 
-def load_map(path, move_cost_on_terminal=False):
+def load_map(path: str | Path, move_cost_on_terminal: bool = False) -> GridMap:
     """A GridMap from a map YAML file (`name`, `grid`); MapError naming the file on any problem."""
     path = Path(path)
     try:
@@ -164,7 +165,7 @@ def load_map(path, move_cost_on_terminal=False):
                      move_cost_on_terminal=move_cost_on_terminal)
 
 
-def true_q(grid, gamma, tolerance=1e-12, max_iterations=100_000):
+def true_q(grid: GridMap, gamma: float, tolerance: float = 1e-12, max_iterations: int = 100_000) -> np.ndarray:
     """Q* by value iteration with discount `gamma`; terminal states have Q = 0."""
     q = np.zeros((grid.num_states, NUM_ACTIONS))
     continues = ~grid.terminal[grid.next_state]
@@ -177,7 +178,7 @@ def true_q(grid, gamma, tolerance=1e-12, max_iterations=100_000):
     return q
 
 
-def q_difference(q, reference_q, grid):
+def q_difference(q: np.ndarray, reference_q: np.ndarray, grid: GridMap) -> np.ndarray:
     """Mean squared error of `q` against `reference_q` over the non-terminal states and all actions.
 
     `q` may be one table (S, A) or a batch (B, S, A); the result is a float or a (B,) array."""

@@ -4,6 +4,7 @@ numeric range (min, max; step 0) or a list of choices. `live` marks the few a pe
 session runs (`ros2 param set`), which the node applies from its next step; every other one is read-only
 once the node started, so a set is refused with a reason instead of reporting a change that never happens."""
 from dataclasses import dataclass
+from typing import Optional
 
 # type names as rclpy's Parameter.Type spells them, lower-cased
 BOOL, INTEGER, DOUBLE, STRING = "bool", "integer", "double", "string"
@@ -18,9 +19,9 @@ class Param:
     type: str
     default: object
     description: str
-    min: float = None
-    max: float = None
-    choices: tuple = None
+    min: Optional[float] = None
+    max: Optional[float] = None
+    choices: Optional[tuple] = None
     live: bool = False
 
     def allowed(self):

@@ -2,10 +2,13 @@
 
 Every function works on the last axis (actions) and broadcasts over any leading batch axes. Reductions call
 the ufuncs' reduce/accumulate directly (what max/sum/cumsum call, minus the wrappers: the runner's hot path)."""
+from collections.abc import Sequence
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 
-def boltzmann_weights(q, tau):
+def boltzmann_weights(q: ArrayLike, tau: float) -> np.ndarray:
     """exp((Q - max Q) / tau): pi_R before normalising, shifted by the max so that it never overflows."""
     q = np.asarray(q, dtype=float)
     weights = q - np.maximum.reduce(q, axis=-1, keepdims=True)
@@ -13,13 +16,13 @@ def boltzmann_weights(q, tau):
     return np.exp(weights, out=weights)
 
 
-def boltzmann(q, tau):
+def boltzmann(q: ArrayLike, tau: float) -> np.ndarray:
     """pi_R = softmax(Q / tau)."""
     weights = boltzmann_weights(q, tau)
     return weights / weights.sum(axis=-1, keepdims=True)
 
 
-def feedback_policy(delta, confidence):
+def feedback_policy(delta: ArrayLike, confidence: float) -> np.ndarray:
     """pi_F = C^delta / (C^delta + (1-C)^delta), exact at C in {0, 1} and for any delta, never NaN.
 
     Written as a logistic of delta * logit(C), which is the same ratio without overflow."""
@@ -33,7 +36,8 @@ def feedback_policy(delta, confidence):
     return np.where(x >= 0, 1.0 / (1.0 + e), e / (1.0 + e))
 
 
-def shaped_policy(q, deltas, tau, confidence):
+def shaped_policy(q: ArrayLike, deltas: Sequence[np.ndarray] | np.ndarray, tau: float,
+                  confidence: float) -> np.ndarray:
     """pi = normalise(pi_R * prod_n pi_F(delta_n)); where the product is all zero, pi = pi_R.
 
     `deltas` holds one row of feedback per present teacher, stacked on a leading axis (N, ..., A) or as a
@@ -54,20 +58,21 @@ def shaped_policy(q, deltas, tau, confidence):
     return product / product.sum(axis=-1, keepdims=True)
 
 
-def exploration(theta, u_explore, u_pick, num_actions):
+def exploration(theta: float, u_explore: ArrayLike, u_pick: ArrayLike,
+                num_actions: int) -> tuple[np.ndarray, np.ndarray]:
     """(explores, uniform action): with probability theta the action is uniform. Elementwise, so the runner
     draws a whole episode's at once."""
     u_explore, u_pick = np.asarray(u_explore), np.asarray(u_pick)
     return u_explore < theta, np.minimum((u_pick * num_actions).astype(np.int64), num_actions - 1)
 
 
-def greedy_pick(pi, u_pick):
+def greedy_pick(pi: np.ndarray, u_pick: ArrayLike) -> np.ndarray:
     """The first action whose cumulative pi exceeds u_pick."""
     cumulative = np.add.accumulate(pi, axis=-1)
     return np.minimum(np.add.reduce(cumulative <= np.asarray(u_pick)[..., None], axis=-1), pi.shape[-1] - 1)
 
 
-def choose_action(pi, theta, u_explore, u_pick):
+def choose_action(pi: ArrayLike, theta: float, u_explore: ArrayLike, u_pick: ArrayLike) -> np.ndarray:
     """With probability theta a uniform action, else the first whose cumulative pi exceeds u_pick."""
     pi = np.asarray(pi)
     explores, random_action = exploration(theta, u_explore, u_pick, pi.shape[-1])

@@ -82,12 +82,13 @@ class EpisodeBlocks:
         self.ahead = int(ahead)
         self.stream_key = _fold(_trial_keys(seed, [trial]), stream_key(stream))
         self.counters = _counters(int(np.prod(self.shape)))
-        self.first, self.blocks = None, None
+        self.first = -self.ahead - 1                  # no episode's block drawn yet
+        self.blocks = np.empty((0,) + self.shape)
 
     def block(self, episode: int) -> np.ndarray:
         """episode_uniforms(seed, trial, stream, episode, shape)."""
         episode = int(episode)
-        if self.first is None or not self.first <= episode < self.first + self.ahead:
+        if not self.first <= episode < self.first + self.ahead:
             self.first = episode
             episodes = np.arange(episode, episode + self.ahead, dtype=np.uint64)
             self.blocks = _uniforms(_fold(self.stream_key, episodes), self.counters, (self.ahead,) + self.shape)

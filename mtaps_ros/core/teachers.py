@@ -4,13 +4,16 @@ One model, precomputed per map: P(good | s, a) from the action evaluation AE and
 (a step for the hard threshold, a sigmoid for the soft one). A step's feedback is given when
 u_give < p = likelihood * decay**episode; it is +1 when u_sign < A * good + (1 - A) * (1 - good), else -1.
 Stateless given the uniforms, so the live oracle (a batch of one) and the runner share it."""
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 import yaml
 
 from mtaps_ros.core import params as param_table
-from mtaps_ros.core.gridworld import true_q
+from mtaps_ros.core.gridworld import GridMap, true_q
 
 MODEL_KEYS = ("model", "prefer", "rows", "likelihood", "accuracy", "threshold", "margin", "temperature",
               "decay")
@@ -36,7 +39,8 @@ class TeacherParams:
     leave_episode: int = _DEFAULT["leave_episode"]
 
 
-def good_probability(action_evaluation, threshold, margin, temperature):
+def good_probability(action_evaluation: np.ndarray, threshold: str, margin: float,
+                     temperature: float) -> np.ndarray:
     """P(the teacher judges (s, a) good): AE against T(s) = max_a AE - margin, hard or sigmoid."""
     excess = action_evaluation - (action_evaluation.max(axis=1, keepdims=True) - margin)
     if threshold == "hard":
@@ -48,7 +52,7 @@ def good_probability(action_evaluation, threshold, margin, temperature):
 class TeacherModel:
     """A teacher of one map: respond() turns (states, actions, episode, uniforms) into {-1, 0, +1}."""
 
-    def __init__(self, params, grid, gamma):
+    def __init__(self, params: TeacherParams, grid: GridMap, gamma: float):
         self.params, self.grid, self.gamma = params, grid, gamma
         self.good = self._good_table()
         self.positive_probability = params.accuracy * self.good + (1 - params.accuracy) * (1 - self.good)
@@ -68,11 +72,11 @@ class TeacherModel:
             good = np.where(biased_here[:, None], side_good, good)
         return good
 
-    def feedback_probability(self, episode):
+    def feedback_probability(self, episode: int) -> float:
         """p: the chance of giving feedback at all in `episode` (diminishing returns when decay < 1)."""
         return self.params.likelihood * self.params.decay ** episode
 
-    def respond(self, states, actions, episode, uniforms):
+    def respond(self, states: ArrayLike, actions: ArrayLike, episode: int, uniforms: ArrayLike) -> np.ndarray:
         """Feedback values in {-1, 0, +1} (0: no feedback) for arrays of states and actions.
 
         `uniforms[..., 0]` decides whether to give feedback, `uniforms[..., 1]` its sign."""
@@ -81,11 +85,11 @@ class TeacherModel:
         positive = uniforms[..., 1] < self.positive_probability[np.asarray(states), np.asarray(actions)]
         return np.where(gives, np.where(positive, 1, -1), 0).astype(np.int8)
 
-    def gives(self, episode, u_give):
+    def gives(self, episode: int, u_give: ArrayLike) -> np.ndarray:
         """Whether feedback is given at all, elementwise (the runner decides a whole episode's at once)."""
         return np.asarray(u_give) < self.feedback_probability(episode)
 
-    def describe(self):
+    def describe(self) -> str:
         """The model as YAML (TeacherEvent.description); core.config.teacher_from_description() loads it back."""
         fields = asdict(self.params)
         fields["rows"] = None if self.params.rows is None else list(self.params.rows)
@@ -93,7 +97,7 @@ class TeacherModel:
                               sort_keys=False)
 
 
-def teacher_params(values):
+def teacher_params(values: Mapping[str, Any]) -> TeacherParams:
     """TeacherParams from a dict of teacher keys (unknown keys are ignored: node sections hold more)."""
     known = {key: values[key] for key in param_table.group("teacher") if key in values}
     if known.get("rows") is not None:
