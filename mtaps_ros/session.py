@@ -190,12 +190,16 @@ class Children:
                                             stderr=subprocess.STDOUT, start_new_session=True)
 
     def failed(self):
-        """(name, exit code) of a process that ended with an error, else None (a teacher's exit 0 is a LEAVE)."""
+        """(name, exit code) of a process that ended with an error, else None (a teacher's exit 0 is a LEAVE,
+        the env's and the learner's the end of the session)."""
         for name, proc in self.procs.items():
             code = proc.poll()
-            if code not in (None, 0) or (code == 0 and name in ("env_node", "learner_node", "recorder")):
+            if code not in (None, 0) or (code == 0 and name == "recorder"):
                 return name, code
         return None
+
+    def ended(self, name):
+        return name in self.procs and self.procs[name].poll() is not None
 
     def stop_all(self):
         for name in stop_order(list(self.procs)):
@@ -269,7 +273,9 @@ def run(args):
                 problem = f"the recorder did not subscribe within {DISCOVERY_TIMEOUT_S:.0f} s"
                 break
         if problem is None:
-            spin_until(executor, lambda: log.complete or children.failed(), args.timeout)
+            spin_until(executor, lambda: log.complete or children.failed() or children.ended("learner_node"),
+                       args.timeout)
+            spin_until(executor, lambda: log.complete, 1.0 if children.ended("learner_node") else 0.0)
             failed = children.failed()
             if failed:
                 problem = f"{failed[0]} exited with code {failed[1]}:\n{children.tail(failed[0])}"

@@ -16,10 +16,13 @@ class Topic:
 ACTION = Topic("/mtaps/action", "mtaps_interfaces/msg/Action", 100)
 TRANSITION = Topic("/mtaps/transition", "mtaps_interfaces/msg/Transition", 100)
 FEEDBACK = Topic("/mtaps/feedback", "mtaps_interfaces/msg/Feedback", 100)
-TEACHER_EVENTS = Topic("/mtaps/teacher_events", "mtaps_interfaces/msg/TeacherEvent", 100, transient_local=True)
+# Deep enough for a burst of 1000 ARRIVEs from one publisher to lose none (test/test_faults.py measures it):
+# a reliable keep_last writer drops its oldest unacknowledged sample once its history is full.
+TEACHER_EVENTS = Topic("/mtaps/teacher_events", "mtaps_interfaces/msg/TeacherEvent", 1000, transient_local=True)
 STATUS = Topic("/mtaps/learner/status", "mtaps_interfaces/msg/LearnerStatus", 10)
 ENV_INFO = Topic("/mtaps/env/info", "mtaps_interfaces/msg/EnvInfo", 1, transient_local=True)
+ENV_STATE = Topic("/mtaps/env/state", "mtaps_interfaces/msg/EnvState", 1, transient_local=True)
 
 # by the short names the nodes use
 BY_KEY = {"action": ACTION, "transition": TRANSITION, "feedback": FEEDBACK, "teacher_events": TEACHER_EVENTS,
-          "status": STATUS, "env_info": ENV_INFO}
+          "status": STATUS, "env_info": ENV_INFO, "env_state": ENV_STATE}

@@ -14,7 +14,7 @@ from mtaps_ros.core.teachers import teacher_params
 
 SHARED_SECTION, ENV_SECTION, LEARNER_SECTION, MTAPS_SECTION = "/**", "env_node", "learner_node", "mtaps"
 NODE_SECTIONS = (SHARED_SECTION, ENV_SECTION, LEARNER_SECTION, MTAPS_SECTION)
-LEARNER_ONLY_KEYS = ("tables_file",)  # learner_node keys that are not LearnerParams fields
+LEARNER_ONLY_KEYS = ("tables_file",) + tuple(p.name for p in param_table.LEARNER_LIVE)  # not LearnerParams fields
 
 
 class ConfigError(ValueError):
@@ -121,12 +121,14 @@ def check_range(param, value, refuse):
 
 
 def validate_section(group_name, values, where):
-    """The values of one section checked against a params.py group, with defaults for missing keys."""
+    """The values of one section checked against a params.py group (or a tuple of groups), with defaults for
+    missing keys."""
     if values is None:
         values = {}
     if not isinstance(values, dict):
         raise ConfigError(f"{where}: expected a mapping of parameters, got {type(values).__name__}")
-    table = param_table.group(group_name)
+    names = group_name if isinstance(group_name, tuple) else (group_name,)
+    table = {key: param for name in names for key, param in param_table.group(name).items()}
     unknown = sorted(set(values) - set(table))
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}; known keys: {', '.join(table)}")
@@ -164,7 +166,7 @@ def load_config(path):
     shared = SharedParams(**validate_section("shared", ros_parameters(document, SHARED_SECTION, source),
                                              f"{source}: {SHARED_SECTION}"))
     env = validate_section("env_node", ros_parameters(document, ENV_SECTION, source), f"{source}: {ENV_SECTION}")
-    learner_node = validate_section("learner_node", ros_parameters(document, LEARNER_SECTION, source),
+    learner_node = validate_section(("learner_node", "learner_live"), ros_parameters(document, LEARNER_SECTION, source),
                                     f"{source}: {LEARNER_SECTION}")
     mtaps = validate_section("mtaps", ros_parameters(document, MTAPS_SECTION, source), f"{source}: {MTAPS_SECTION}")
     teachers, other_sections = {}, {}

@@ -11,13 +11,11 @@ import numpy as np
 
 from mtaps_ros.core.config import scaled_schedule
 from mtaps_ros.core.gridworld import q_difference, true_q
-from mtaps_ros.core.learner import Learner
+from mtaps_ros.core.learner import ARRIVE, LEARNER_STREAM, LEAVE, Learner
 from mtaps_ros.core.policy import exploration, greedy_pick
 from mtaps_ros.core.rng import UniformStreams
 from mtaps_ros.core.teachers import TeacherModel
 
-LEARNER_STREAM = "learner"
-ARRIVE, LEAVE = "arrive", "leave"
 CONDITION_ORDER = ("dm_taps", "single", "naive")
 DRAW_STEPS = 8
 Q_DIFF_EPISODES = 20  # episodes' acting Q kept to measure at once (q_difference of a table is batch-independent)

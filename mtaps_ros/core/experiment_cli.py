@@ -33,7 +33,7 @@ def _run_one(job):
         recorder = nullcontext()
     else:
         from mtaps_ros.bag.headless import HeadlessRecorder
-        recorder = HeadlessRecorder(record, name, config.shared.max_moves)
+        recorder = HeadlessRecorder(record, name, config.shared.max_moves, episodes)
     with tqdm(total=episodes, desc=f"{name:>8}", position=position, leave=True, disable=quiet,
               file=sys.stderr) as bar, recorder as observer:
         return run_condition(config, name, trial_ids=range(trials), episodes=episodes, seed=seed,

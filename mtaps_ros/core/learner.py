@@ -8,7 +8,10 @@ import numpy as np
 
 from mtaps_ros.core.policy import choose_action, shaped_policy
 
+# The teacher-event vocabulary of every layer (re-exported by mtaps_ros/protocol.py, which adds the wire codes).
 ARRIVE, LEAVE, LOST = "arrive", "leave", "lost"
+NEVER = -1  # the leave episode of a teacher that never leaves
+LEARNER_STREAM = "learner"  # the core.rng stream of the learner's own draws (a teacher's is its id)
 
 
 @dataclass(frozen=True)
@@ -65,7 +68,7 @@ class Learner:
         self._refresh_views()
 
     # --- teacher events -------------------------------------------------------------------------------
-    def arrive(self, teacher_id, episode, leave_episode=-1):
+    def arrive(self, teacher_id, episode, leave_episode=NEVER):
         """Teacher arrives at `episode`; a leave_episode > episode schedules its departure too."""
         self._schedule(episode, ARRIVE, teacher_id)
         if leave_episode is not None and leave_episode > episode:

@@ -61,12 +61,24 @@ LEARNER_NODE = (
     Param("tables_file", STRING, "", "npz of the global tables, loaded at start and saved on exit ('' = none)"),
 )
 
-# Set by `mtaps session` on the live learner alone; not part of a config's learner section.
+# The live learner's own: a session config's learner_node section may carry them (`mtaps session` sets the two
+# waits itself).
 LEARNER_LIVE = (
     Param("wait_for_teachers", STRING_ARRAY, None,
           "teacher ids whose ARRIVE the learner waits for before it acts (the session sets it)"),
     Param("wait_for_subscribers", INTEGER, 0, "subscribers of /mtaps/learner/status (session observer, recorder) "
           "the learner waits for before it acts, so that they miss no step", 0, 1000),
+    Param("reply_timeout", DOUBLE, 0.5, "seconds (beyond a paced env's tick) without the Transition or Feedback of "
+          "a step before the learner asks again (publishes its Action again) or, after 3 tries, skips the feedback",
+          0.01, 3600.0),
+    Param("max_teachers", INTEGER, 100, "teachers present at once at most: a further ARRIVE is refused and counted",
+          1, 100_000),
+    Param("save_period", DOUBLE, 5.0, "seconds between saves of tables_file while learning (0: only on merges "
+          "and at the end)", 0.0, 86400.0),
+    Param("max_feedback_rate", DOUBLE, 10.0, "per teacher: feedback messages a second (and in a burst) on steps "
+          "already learned, e.g. a person's keys; more are refused and counted", 0.1, 1e6),
+    Param("env_timeout", DOUBLE, 10.0, "seconds the learner waits for a lost env_node to come back before it "
+          "merges, saves and exits 1", 0.1, 86400.0),
 )
 
 HUMAN_TEACHER = (

@@ -1,8 +1,6 @@
 """Messages to and from core values: the only place that knows both the .msg fields and the core's dicts."""
 from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, TeacherTables
 
-EVENT_NAMES = {TeacherEvent.ARRIVE: "ARRIVE", TeacherEvent.LEAVE: "LEAVE", TeacherEvent.LOST: "LOST"}
-
 
 def status_message(status, stamp, extra_rejected=None):
     """LearnerStatus from core Learner.status(); `extra_rejected` adds the node's own refusals

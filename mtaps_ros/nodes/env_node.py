@@ -1,23 +1,37 @@
 """env_node: the grid world as a ROS node. It publishes the map (EnvInfo), applies the learner's actions and
-publishes each Transition, resetting episodes at a goal, a hole or max_moves. After `episodes` episodes it
-stops stepping.
+publishes each Transition, resetting episodes at a goal, a hole or max_moves, and publishes where it is
+(EnvState) on every change. After `episodes` episodes it publishes FINISHED, and exits once the learner is
+gone (or after FINISHED_LINGER_S).
 
 Modes: lockstep steps once the present teachers' Feedback on the action came (or feedback_timeout passed),
 so that a seeded session is deterministic; paced applies one action a tick at `rate` Hz, a pace a person
-can follow, with whatever feedback came by then."""
+can follow, with whatever feedback came by then.
+
+Every message is checked against the env's own step: an Action or Feedback for another step, state or
+action is refused and counted (a rate-limited warning names the field). The first valid Action of a step
+is the one applied; the same Action again (the learner's re-request) is answered with the same Transition."""
 import sys
 import time
 
+from rclpy.duration import Duration
 from rclpy.node import Node
+from std_msgs.msg import Empty
 
+from mtaps_ros import protocol
 from mtaps_ros.core import params as table
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
-from mtaps_interfaces.msg import Action, EnvInfo, Feedback, Transition
+from mtaps_ros.nodes.refusals import Refusals
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback, Transition
 
 PARAMS = table.SHARED + table.ENV_NODE
 TIMEOUT_CHECK_PERIOD_S = 0.01
+# After FINISHED the env stays to answer a re-requested last Transition, until the learner has gone.
+FINISHED_LINGER_S = 10.0
+# Answers kept for the current step at most: rogue ids cannot grow the env's memory.
+MAX_ANSWERS_PER_STEP = 10_000
+ACK_TIMEOUT_S = 2.0
 
 
 class EnvNode(Node):
@@ -29,20 +43,26 @@ class EnvNode(Node):
             self.grid = load_map(resolve_map(self.p["map"], relative_to))
         except MapError as error:
             raise runtime.BadInput(f"{source}: map: {error}") from None
+        self.lockstep = self.p["mode"] == "lockstep"
         self.episode, self.step, self.state = 0, 0, self.grid.start
-        self.pending = None           # the Action waiting to be applied
+        self.episode_reward = 0.0
+        self.pending = None           # the Action being applied
         self.deadline = None          # lockstep: when to stop waiting for feedback
-        self.feedback_seen = {}       # (episode, step) -> set of teacher ids that answered
-        self.finished = False         # the node keeps serving; `finished` would end its spin loop
-        self.stepping_done = False
+        self.answers = set()          # (teacher id, state, action) judged at the current step
+        self.last = None              # the last Transition published, to answer a re-requested Action
+        self.finished_at = None       # monotonic time of FINISHED
+        self.finished = False         # ends the node's spin loop
+        self.refusals = Refusals(self.get_logger())
         self.transitions = qos.publisher(self, Transition, "transition")
         self.info = qos.publisher(self, EnvInfo, "env_info")
-        qos.subscription(self, Action, "action", self.on_action)
+        self.env_state = qos.publisher(self, EnvState, "env_state")
+        self.heartbeat = self.create_publisher(Empty, qos.ENV_ALIVE, qos.ALIVE)   # how the learner notices a kill -9
+        self.action_subscription = qos.subscription(self, Action, "action", self.on_action)
         qos.subscription(self, Feedback, "feedback", self.on_feedback)
-        lockstep = self.p["mode"] == "lockstep"
-        self.create_timer(TIMEOUT_CHECK_PERIOD_S if lockstep else 1.0 / self.p["rate"],
-                          self.on_timeout_check if lockstep else self.on_tick)
+        self.create_timer(TIMEOUT_CHECK_PERIOD_S if self.lockstep else 1.0 / self.p["rate"],
+                          self.on_timeout_check if self.lockstep else self.on_tick)
         self.publish_info()
+        self.publish_state(protocol.RUNNING)
 
     def publish_info(self):
         grid, gamma = self.grid, self.p["gamma"]
@@ -52,41 +72,84 @@ class EnvNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.info.publish(msg)
 
+    def publish_state(self, phase):
+        msg = EnvState(phase=phase, episode=self.episode, step=self.step, state=self.state,
+                       episodes=self.p["episodes"], episode_reward=self.episode_reward,
+                       step_period=0.0 if self.lockstep else 1.0 / self.p["rate"])
+        if phase == protocol.FINISHED:       # the session's last step
+            msg.episode, msg.step, msg.state = self.last.episode, self.last.step, self.last.next_state
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.env_state.publish(msg)
+
+    # --- what comes in ----------------------------------------------------------------------------------
     def on_action(self, msg):
-        expected = (self.episode, self.step, self.state)
-        if self.stepping_done or (msg.episode, msg.step, msg.state) != expected or msg.action >= self.grid.num_actions:
-            self.get_logger().warn(f"ignored action {msg.action} for (episode, step, state) = "
-                                   f"{(msg.episode, msg.step, msg.state)}; expected {expected}"
-                                   + (" (all episodes done)" if self.stepping_done else ""))
+        if self.last is not None and (msg.episode, msg.step, msg.action) == \
+                (self.last.episode, self.last.step, self.last.action):
+            self.transitions.publish(self.last)         # a re-request: the learner missed this Transition
+            return
+        if self.finished_at is not None:
+            self.refusals.refuse("actions", lambda: f"action {msg.action} for ({msg.episode}, {msg.step}): "
+                                 f"the session is over (all {self.p['episodes']} episodes done)")
+            return
+        problem = self.action_problem(msg)
+        if problem:
+            self.refusals.refuse("actions", problem)
+            return
+        if self.pending is not None:
+            if msg.action != self.pending.action:
+                self.refusals.refuse("actions", f"a second action {msg.action} for ({msg.episode}, {msg.step}): "
+                                     f"action {self.pending.action} came first and is applied")
             return
         self.pending = msg
         self.deadline = time.monotonic() + self.p["feedback_timeout"]
-        if self.p["mode"] == "lockstep":
+        if self.lockstep:
             self.step_if_answered()
 
+    def action_problem(self, msg):
+        """Why an Action is not one for the env's current step, naming the first field that differs, or ''."""
+        for name, got, expected in (("episode", msg.episode, self.episode), ("step", msg.step, self.step),
+                                    ("state", msg.state, self.state)):
+            if got != expected:
+                return (f"{name} {got} (the env is at episode {self.episode}, step {self.step}, "
+                        f"state {self.state})")
+        if msg.action >= self.grid.num_actions:
+            return f"action {msg.action} (the map has {self.grid.num_actions} actions)"
+        return ""
+
     def on_feedback(self, msg):
-        self.feedback_seen.setdefault((msg.episode, msg.step), set()).add(msg.teacher_id)
-        if self.p["mode"] == "lockstep":
+        if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:
+            self.refusals.refuse("feedback", lambda: f"from {protocol.clean_text(msg.teacher_id)} for step "
+                                 f"({msg.episode}, {msg.step}): the env is at ({self.episode}, {self.step})")
+            return
+        if len(self.answers) >= MAX_ANSWERS_PER_STEP:
+            self.refusals.refuse("feedback", f"more than {MAX_ANSWERS_PER_STEP} answers on one step")
+            return
+        self.answers.add((msg.teacher_id, msg.state, msg.action))
+        if self.lockstep:
             self.step_if_answered()
 
     def answered(self):
         """The present teachers, in the learner's order, whose feedback on the pending action came."""
-        seen = self.feedback_seen.get((self.episode, self.step), set())
-        return [teacher for teacher in self.pending.present_teachers if teacher in seen]
+        state, action = self.pending.state, self.pending.action
+        return [teacher for teacher in self.pending.present_teachers if (teacher, state, action) in self.answers]
 
     def step_if_answered(self):
         if self.pending is not None and len(self.answered()) == len(self.pending.present_teachers):
             self.apply_pending()
 
+    # --- stepping ---------------------------------------------------------------------------------------
     def on_timeout_check(self):
         if self.pending is not None and time.monotonic() >= self.deadline:
             missing = sorted(set(self.pending.present_teachers) - set(self.answered()))
-            self.get_logger().warn(f"no feedback from {missing} within {self.p['feedback_timeout']} s: stepping")
+            self.refusals.warn("timeout", lambda: f"no feedback from {[protocol.clean_text(t) for t in missing]} "
+                               f"within {self.p['feedback_timeout']} s: stepping without it")
             self.apply_pending()
+        self.linger_check()
 
     def on_tick(self):
         if self.pending is not None:
             self.apply_pending()
+        self.linger_check()
 
     def apply_pending(self):
         action, grid = self.pending.action, self.grid
@@ -97,20 +160,31 @@ class EnvNode(Node):
                          reward=float(grid.reward[self.state, action]), next_state=next_state, done=done,
                          truncated=truncated, feedback_from=self.answered())
         msg.header.stamp = self.get_clock().now().to_msg()
-        self.feedback_seen.pop((self.episode, self.step), None)
-        self.pending = None
+        self.pending, self.answers, self.last = None, set(), msg
         if done or truncated:
-            self.episode, self.step, self.state = self.episode + 1, 0, grid.start
-            self.feedback_seen = {key: ids for key, ids in self.feedback_seen.items() if key[0] >= self.episode}
-            self.stepping_done = self.episode >= self.p["episodes"]
+            self.episode, self.step, self.state, self.episode_reward = self.episode + 1, 0, grid.start, 0.0
         else:
             self.step, self.state = self.step + 1, next_state
+            self.episode_reward += msg.reward
         self.transitions.publish(msg)
-        if self.stepping_done:
-            self.get_logger().info(f"all {self.p['episodes']} episodes done: no more steps")
+        if self.episode >= self.p["episodes"]:
+            self.finished_at = time.monotonic()
+            self.publish_state(protocol.FINISHED)
+            self.get_logger().info(f"all {self.p['episodes']} episodes done: FINISHED")
+        else:
+            self.publish_state(protocol.RUNNING)
+
+    def linger_check(self):
+        """After FINISHED: exit once no learner publishes actions any more, or after FINISHED_LINGER_S."""
+        if self.finished_at is not None and (self.action_subscription.get_publisher_count() == 0
+                                             or time.monotonic() - self.finished_at >= FINISHED_LINGER_S):
+            self.finished = True
 
     def close(self):
-        """Nothing to save: the env holds no learned state."""
+        """Nothing to save: the env holds no learned state. Its last EnvState reaches the subscribers first."""
+        self.env_state.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        if self.refusals.counts:
+            self.get_logger().info("refused: " + ", ".join(f"{n} {k}" for k, n in sorted(self.refusals.counts.items())))
 
 
 def main(argv=None):

@@ -3,18 +3,20 @@ that judges every Action naming it, from its own seeded random stream, as the he
 
 The teacher id is the node name: `oracle_teacher --ros-args -r __node:=biased_right --params-file FILE`
 reads the `biased_right` section of FILE. It announces ARRIVE (with join_episode and leave_episode) once it
-has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode."""
+has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode, or when
+the env says the session is over (EnvState FINISHED)."""
 import sys
 
 from rclpy.node import Node
 
+from mtaps_ros import protocol
 from mtaps_ros.core import params as table
 from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.core.teachers import TeacherModel, teacher_params
 from mtaps_ros.nodes import qos, runtime
 from mtaps_ros.nodes.presence import Presence
 from mtaps_ros.nodes.streams import StepStream
-from mtaps_interfaces.msg import Action, EnvInfo, Feedback
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback
 
 PARAMS = table.SHARED + table.TEACHER
 
@@ -35,6 +37,7 @@ class OracleTeacher(Node):
         self.feedback = qos.publisher(self, Feedback, "feedback")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, Action, "action", self.on_action)
+        qos.subscription(self, EnvState, "env_state", self.on_env_state)
 
     def on_env_info(self, msg):
         if self.model is not None:
@@ -46,6 +49,15 @@ class OracleTeacher(Node):
         self.model = TeacherModel(self.teacher, grid, msg.gamma)
         self.stream = StepStream(self.p["seed"], self.p["trial"], self.teacher_id, msg.max_moves)
         self.presence.arrive(self.teacher.join_episode, self.teacher.leave_episode, self.model.describe())
+
+    def on_env_state(self, msg):
+        """Follow the env's episode; at FINISHED the session is over: LEAVE (after its last episode) and exit."""
+        if msg.phase == protocol.FINISHED:
+            self.episode = max(self.episode, msg.episodes)
+            self.get_logger().info("session over: leaving")
+            self.finished = True
+        else:
+            self.episode = max(self.episode, msg.episode)
 
     def leaves_at(self, episode):
         return 0 <= self.teacher.leave_episode <= episode

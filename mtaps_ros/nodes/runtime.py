@@ -110,7 +110,7 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
         executor.add_node(node)
         while rclpy.ok() and not node.finished and not stop.requested:
             executor.spin_once(timeout_sec=0.1)
-        return 0
+        return getattr(node, "exit_code", 0)     # a node that finished because it could not go on says so
     except BadInput as error:
         print(f"{prog}: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
