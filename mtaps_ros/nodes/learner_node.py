@@ -12,6 +12,8 @@ a Feedback must name a step the learner took, with its state and action, from a 
 Everything refused is counted (LearnerStatus.rejected_*) and logged at most once a second per kind. A step
 whose reply does not come within reply_timeout is asked for again; the env's EnvState tells the learner
 where the session is when it starts late, restarts, or the env applied an action it did not choose."""
+import heapq
+import itertools
 import statistics
 import sys
 import time
@@ -43,6 +45,9 @@ POLL_S = 0.05
 LOST_GRACE_S = 0.25
 # A heartbeat is matched about 0.5 s after the ARRIVE here; one that never shows up means a dead teacher.
 LIVELINESS_MATCH_TIMEOUT_S = 3.0
+# A teacher lost before it was ever heard is still watched this long (then forgotten, so that a burst of
+# rogue ARRIVEs cannot pile up subscriptions).
+UNHEARD_WATCH_S = 30.0
 # Asks for a missing Feedback before the step is learned without it.
 FEEDBACK_TRIES = 3
 # Steps remembered for feedback that comes after its step (a person judging what they saw).
@@ -104,6 +109,7 @@ class LearnerNode(Node):
         self.history = OrderedDict()        # (episode, step) -> (state, action, {teacher id: value}, asked again)
         self.saved_teacher_tables = {}      # teacher id -> (q, f, feedback count) from the tables file
         self.refusals = Refusals(self.get_logger())
+        self.deadlines, self.deadline_order = [], itertools.count()     # after(): (when, order, callback) heap
         self.counts = Counter()             # re-requests, skipped feedback, resyncs, failed saves, ...
         self.applied = {}                   # teacher id -> Counter of applied values, for the summary
         self.rewards = {}                   # episode -> reward, for the summary
@@ -234,6 +240,8 @@ class LearnerNode(Node):
             self.refusals.refuse("events", lambda: f"ARRIVE of {msg.teacher_id}: max_teachers "
                                  f"({self.p['max_teachers']}) are already here")
             return
+        if msg.kind == TeacherEvent.ARRIVE and self.learner is not None and msg.teacher_id in self.learner.teachers:
+            return                          # here already (the learner's own ARRIVE of a teacher admitted again)
         if msg.kind == TeacherEvent.ARRIVE:
             self.watch_liveliness(msg.teacher_id)
         if self.phase == WAITING:
@@ -307,22 +315,24 @@ class LearnerNode(Node):
             self.after(LOST_GRACE_S, lambda: teacher.alive or self.declare_lost(teacher_id))
 
     def after(self, seconds, callback):
-        """Run `callback` once, `seconds` from now, in the executor."""
-        def once():
-            timer.cancel()
-            self.destroy_timer(timer)
-            callback()
-        timer = self.create_timer(seconds, once)
+        """Run `callback` once, `seconds` from now (within POLL_S), from the one poll timer: a timer per
+        teacher would make every executor wake-up slower as teachers come."""
+        heapq.heappush(self.deadlines, (time.monotonic() + seconds, next(self.deadline_order), callback))
+
+    def run_due(self):
+        now = time.monotonic()
+        while self.deadlines and self.deadlines[0][0] <= now:
+            heapq.heappop(self.deadlines)[2]()
 
     def declare_lost(self, teacher_id):
         teacher = self.members.get(teacher_id)
         if self.phase != RUNNING or teacher is None or teacher.left or teacher_id not in self.learner.teachers:
             return
         teacher.left = teacher.lost = True
-        if not teacher.heard:
-            self.unwatch(teacher_id)            # never alive: nothing to hear again
+        if not teacher.heard:                   # never heard: a while longer to be heard, then let go
+            self.after(UNHEARD_WATCH_S, lambda: teacher.heard or not teacher.lost or self.unwatch(teacher_id))
         episode = self.learner.episode
-        self.get_logger().warning(f"teacher {teacher_id} lost (liveliness lapsed without LEAVE): merging its tables")
+        self.refusals.warn("lost", f"teacher {teacher_id} lost (liveliness lapsed without LEAVE): merging its tables")
         self.learner.lost(teacher_id, episode)
         self.events.publish(convert.teacher_event(teacher_id, TeacherEvent.LOST, episode, self.now(),
                                                   description="liveliness lapsed without LEAVE"))
@@ -403,6 +413,10 @@ class LearnerNode(Node):
         state, action, judged, asked_again = self.history[step_id]      # a step already learned
         if asked_again and judged.get(msg.teacher_id) == msg.value:
             return              # the answer to a re-request, after the first answer was learned: not a second one
+        if msg.teacher_id in judged and not self.env.step_period:
+            self.refusals.refuse("feedback", lambda: f"a second feedback from {msg.teacher_id} on step {step_id} "
+                                 "(lockstep: one per teacher and step)")
+            return
         if not self.take_token(msg.teacher_id):
             self.refusals.refuse("feedback", lambda: f"from {msg.teacher_id} on step {step_id}: more than "
                                  f"{self.p['max_feedback_rate']} feedback messages a second on past steps")
@@ -497,6 +511,7 @@ class LearnerNode(Node):
 
     # --- timeouts: nobody waits forever --------------------------------------------------------------------
     def on_poll(self):
+        self.run_due()
         if self.phase == WAITING:
             self.start_if_ready()
             return
