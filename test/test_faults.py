@@ -331,3 +331,30 @@ while not seen or seen[-1].phase != EnvState.FINISHED:
 for state in (seen[0], seen[-1]):
     print(json.dumps({"phase": state.phase, "episode": state.episode, "step": state.step}))
 """
+
+
+FLOODED = LONG.replace("episodes: 100000", "episodes: 600").replace(
+    "join_episode: 3,", "join_episode: 0,").replace("update_f: weighted", "update_f: weighted, "
+    "wait_for_teachers: [biased_right, biased_left]")
+
+
+def test_a_feedback_flood_from_rogue_ids_loses_no_real_feedback_and_loses_no_teacher(tmp_path, processes):
+    """The step rate under the flood is a benchmark (bench/flood.py); here: nothing real is lost."""
+    config = config_file(tmp_path, FLOODED.replace("{tables}", ""))
+    env, teachers, learner = start_by_hand(processes, config, teachers=["biased_right", "biased_left"])
+    rogue = start_rogue(processes, "flood", "--ids", "10", "--rate", "100", "--full", "1", "--seconds", "8")
+    assert learner.wait(180) == 0 and env.wait(30) == 0
+    assert all(teacher.wait(30) == 0 for teacher in teachers.values())
+    assert rogue.wait(30) == 0 and json.loads(rogue.log_path.read_text().splitlines()[-1])["messages"] > 1000
+    output = learner.log_path.read_text()
+    assert " lost (" not in output
+    loaded = load_config(config)
+    counts = {}
+
+    class Counts(RunnerLog):
+        def feedback(self, trial, teacher_id, episode, step, state, action, value):
+            counts.setdefault(teacher_id, [0, 0, 0])[{1: 0, -1: 1, 0: 2}[int(value)]] += 1
+    run_condition(replace(loaded, conditions={"s": Condition("s", loaded.learner, loaded.session_teachers)}), "s",
+                  trial_ids=(loaded.shared.trial,), observer=Counts())
+    want = ", ".join(f"{t} {'/'.join(map(str, c))}" for t, c in sorted(counts.items()))
+    assert f"feedback applied (positive/negative/abstain): {want}" in output

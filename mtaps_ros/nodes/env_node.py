@@ -22,8 +22,9 @@ from mtaps_ros.core import params as table
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
+from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
-from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback, Transition
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Transition
 
 PARAMS = table.SHARED + table.ENV_NODE
 TIMEOUT_CHECK_PERIOD_S = 0.01
@@ -58,7 +59,8 @@ class EnvNode(Node):
         self.env_state = qos.publisher(self, EnvState, "env_state")
         self.heartbeat = self.create_publisher(Empty, qos.ENV_ALIVE, qos.ALIVE)   # how the learner notices a kill -9
         self.action_subscription = qos.subscription(self, Action, "action", self.on_action)
-        qos.subscription(self, Feedback, "feedback", self.on_feedback)
+        self.listening = set()        # the teachers the last Action named: whose Feedback the env reads
+        FeedbackIntake(self, self.listening.__contains__, self.on_feedback, self.on_unwanted_feedback)
         self.create_timer(TIMEOUT_CHECK_PERIOD_S if self.lockstep else 1.0 / self.p["rate"],
                           self.on_timeout_check if self.lockstep else self.on_tick)
         self.publish_info()
@@ -101,6 +103,8 @@ class EnvNode(Node):
                                      f"action {self.pending.action} came first and is applied")
             return
         self.pending = msg
+        self.listening.clear()
+        self.listening.update(msg.present_teachers)
         self.deadline = time.monotonic() + self.p["feedback_timeout"]
         if self.lockstep:
             self.step_if_answered()
@@ -115,6 +119,10 @@ class EnvNode(Node):
         if msg.action >= self.grid.num_actions:
             return f"action {msg.action} (the map has {self.grid.num_actions} actions)"
         return ""
+
+    def on_unwanted_feedback(self, teacher_id):
+        self.refusals.refuse("feedback", lambda: f"teacher_id {protocol.clean_text(teacher_id)}: not named by the "
+                             "last Action")
 
     def on_feedback(self, msg):
         if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:

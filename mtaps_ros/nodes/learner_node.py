@@ -33,10 +33,11 @@ from mtaps_ros.core.config import learner_params
 from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
 from mtaps_ros.nodes import convert, qos, runtime
+from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_ros.nodes.streams import StepStream
 from mtaps_ros.nodes.tables_file import TablesFile
-from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback, LearnerStatus, TeacherEvent, Transition
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, LearnerStatus, TeacherEvent, Transition
 
 PARAMS = table.SHARED + table.LEARNER_NODE + table.LEARNER_LIVE
 LEARNER_KEYS = tuple(param.name for param in table.LEARNER_NODE if param.name != "tables_file")
@@ -52,6 +53,8 @@ UNHEARD_WATCH_S = 30.0
 FEEDBACK_TRIES = 3
 # Steps remembered for feedback that comes after its step (a person judging what they saw).
 HISTORY_STEPS = 200
+# Feedback held for steps the learner has not taken yet (up to the end of the next episode), at most.
+EARLY_FEEDBACK_MAX = 1000
 # A header stamp further than this from the learner's clock is not a time (e.g. `ros2 topic pub` leaves 0).
 STAMP_PLAUSIBLE_S = 3600.0
 ACK_TIMEOUT_S = 2.0
@@ -106,6 +109,7 @@ class LearnerNode(Node):
         self.early_events = []              # events that came before the session started
         self.members = {}                   # teacher id -> Teacher: what is known of its membership
         self.turn = None                    # the step awaiting its reply
+        self.early = {}                     # (episode, step) -> {teacher id: Feedback} for a step not taken yet
         self.history = OrderedDict()        # (episode, step) -> (state, action, {teacher id: value}, asked again)
         self.saved_teacher_tables = {}      # teacher id -> (q, f, feedback count) from the tables file
         self.refusals = Refusals(self.get_logger())
@@ -124,7 +128,8 @@ class LearnerNode(Node):
                                  event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness))
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
-        qos.subscription(self, Feedback, "feedback", self.on_feedback)
+        FeedbackIntake(self, lambda teacher_id: self.learner is not None and teacher_id in self.learner.teachers,
+                       self.on_feedback, self.on_unwanted_feedback)
         self.create_timer(POLL_S, self.on_poll)
         if self.p["save_period"] > 0:
             self.create_timer(self.p["save_period"], self.periodic_save)
@@ -359,6 +364,9 @@ class LearnerNode(Node):
         action = int(self.learner.act([state], self.stream.row(episode, step)[None])[0])
         self.turn = Turn(episode, step, state, action, time.monotonic())
         self.publish_action()
+        for msg in self.early.pop((episode, step), {}).values():     # checked now that the step is known
+            self.on_feedback(msg)
+        self.early = {key: held for key, held in self.early.items() if key > self.turn.id}
 
     def publish_action(self):
         turn = self.turn
@@ -400,8 +408,13 @@ class LearnerNode(Node):
             return "feedback_from holds a string that is not a teacher id"
         return ""
 
+    def on_unwanted_feedback(self, teacher_id):
+        self.refusals.refuse("feedback", lambda: f"teacher_id {protocol.clean_text(teacher_id)}: not a present teacher")
+
     def on_feedback(self, msg):
         problem = self.feedback_problem(msg)
+        if problem == "held":
+            return
         if problem:
             self.refusals.refuse("feedback", problem)
             return
@@ -452,6 +465,10 @@ class LearnerNode(Node):
             state, action = self.turn.state, self.turn.action
         elif step_id in self.history:
             state, action = self.history[step_id][:2]
+        elif self.turn is not None and self.turn.id < step_id <= (self.turn.episode + 1, self.info.max_moves) \
+                and sum(map(len, self.early.values())) < EARLY_FEEDBACK_MAX:
+            self.early.setdefault(step_id, {}).setdefault(msg.teacher_id, msg)
+            return "held"       # a replay can deliver a step's feedback before the learner takes the step
         else:
             return f"step {step_id} from {teacher}: not a step the learner took lately"
         if (msg.state, msg.action) != (state, action):

@@ -1,0 +1,56 @@
+"""Feedback intake that a flood cannot starve: messages are taken raw, every message already queued is drained
+in one executor wake-up (a wake-up costs many times a take), and a message from a teacher id the node does not
+wait for is dropped after reading only its teacher_id from the CDR bytes, never deserialized. A flood from
+rogue ids then costs a few microseconds a message, and the genuine feedback behind it is not pushed out of
+the queue by messages nobody will use. The queue is deep (QUEUE_DEPTH) for the same reason: a node that
+is not scheduled for a while under load still finds the genuine messages there."""
+import copy
+import struct
+
+from rclpy.serialization import deserialize_message
+
+from mtaps_ros.nodes import qos
+from mtaps_interfaces.msg import Feedback
+
+# About 4 s of a flood at full rate from one Python process; a subscription's depth is not part of QoS matching.
+QUEUE_DEPTH = 10_000
+
+
+def cdr_teacher_id(raw):
+    """Feedback.teacher_id read from its CDR bytes (after the header's stamp and frame_id), or None."""
+    try:
+        order = "<" if raw[1] == 1 else ">"
+        frame_length = struct.unpack_from(order + "I", raw, 4 + 8)[0]
+        at = (8 + 4 + frame_length + 3) & ~3
+        length = struct.unpack_from(order + "I", raw, 4 + at)[0]
+        if length == 0 or 4 + at + 4 + length > len(raw):
+            return None
+        return raw[4 + at + 4:4 + at + 4 + length - 1].decode()
+    except (IndexError, struct.error, UnicodeDecodeError):
+        return None
+
+
+class FeedbackIntake:
+    """Calls `handle(msg)` with each Feedback whose teacher id passes `wanted(id)`, in arrival order; the rest
+    go to `unwanted(teacher_id)` undecoded."""
+
+    def __init__(self, node, wanted, handle, unwanted):
+        self.wanted, self.handle, self.unwanted = wanted, handle, unwanted
+        topic, profile = qos.TOPICS["feedback"]
+        deep = copy.copy(profile)
+        deep.depth = QUEUE_DEPTH
+        self.subscription = node.create_subscription(Feedback, topic, self.on_raw, deep, raw=True)
+
+    def on_raw(self, raw):
+        self.take(raw)
+        handle = self.subscription.handle
+        with handle:
+            while (taken := handle.take_message(Feedback, True)) is not None:
+                self.take(taken[0])
+
+    def take(self, raw):
+        teacher_id = cdr_teacher_id(raw)
+        if teacher_id is None or not self.wanted(teacher_id):
+            self.unwanted(teacher_id)
+            return
+        self.handle(deserialize_message(raw, Feedback))
