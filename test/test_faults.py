@@ -358,3 +358,21 @@ def test_a_feedback_flood_from_rogue_ids_loses_no_real_feedback_and_loses_no_tea
                   trial_ids=(loaded.shared.trial,), observer=Counts())
     want = ", ".join(f"{t} {'/'.join(map(str, c))}" for t, c in sorted(counts.items()))
     assert f"feedback applied (positive/negative/abstain): {want}" in output
+
+
+def test_the_readme_by_hand_recipe_equals_mtaps_session(tmp_path, ros_env, processes):
+    """One process per node, exactly as the README shows, with the demo config alone: the same rewards and
+    feedback as `mtaps session`, and every node exits 0 on its own at the end (issue 11)."""
+    demo = ROOT / "config" / "sessions" / "demo.yaml"
+    readme = (ROOT / "README.md").read_text()
+    recipe = [line.strip() for line in readme.splitlines() if line.strip().startswith(".venv/lib/mtaps_ros/")]
+    assert len(recipe) == 4, recipe
+    by_hand = [processes.start(*line.split(), cwd=ROOT, name=line.split()[0].rsplit("/", 1)[1]) for line in recipe]
+    assert [proc.wait(120) for proc in by_hand] == [0, 0, 0, 0], [p.log_path.read_text()[-2000:] for p in by_hand]
+    learner = next(p for p in by_hand if "learner_node" in p.args[0]).log_path.read_text()
+    session, _ = run_session(demo, ros_env, tmp_path / "session.json")
+    assert f"reward per episode: {' '.join(f'{r:.1f}' for r in session['rewards'])}" in learner
+    counts = ", ".join(f"{t} {c['positive']}/{c['negative']}/{c['abstain']}"
+                       for t, c in sorted(session["feedback_counts"].items()))
+    assert f"feedback applied (positive/negative/abstain): {counts}" in learner
+    assert "session over after 20 episodes" in learner

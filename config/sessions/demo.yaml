@@ -21,6 +21,7 @@ learner_node:
     f_init: fresh
     update_q: identity
     update_f: weighted
+    wait_for_teachers: [biased_right, biased_left]   # started by hand too, the learner waits for both ARRIVEs
 biased_right:
   ros__parameters: {model: biased, prefer: right, likelihood: 0.9, accuracy: 1.0,
                     join_episode: 0, leave_episode: 10}

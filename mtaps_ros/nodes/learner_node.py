@@ -124,8 +124,9 @@ class LearnerNode(Node):
         self.events = qos.publisher(self, TeacherEvent, "teacher_events")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, EnvState, "env_state", self.on_env_state)
-        self.create_subscription(Empty, qos.ENV_ALIVE, lambda msg: None, qos.ALIVE,
-                                 event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness))
+        self.env_watch = self.create_subscription(
+            Empty, qos.ENV_ALIVE, lambda msg: None, qos.ALIVE,
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness))
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
         FeedbackIntake(self, lambda teacher_id: self.learner is not None and teacher_id in self.learner.teachers,
@@ -183,11 +184,13 @@ class LearnerNode(Node):
         arrived = {m.teacher_id for m in self.early_events if m.kind == TeacherEvent.ARRIVE}
         return (self.learner is not None and self.env is not None and arrived.issuperset(self.waiting_for)
                 and self.transition_subscription.get_publisher_count() > 0
+                and (self.actions.get_subscription_count() > 0 or self.env_watch.get_publisher_count() == 0)
                 and self.status.get_subscription_count() >= self.p["wait_for_subscribers"])
 
     def start_if_ready(self):
         """Start at the env's current step once the map and that step are known, every awaited teacher has
-        arrived, the env's Transitions reach us and the awaited status subscribers are matched. The early
+        arrived, the env's Transitions reach us and our Actions reach it (a replay has no env: no Action
+        subscriber is needed then), and the awaited status subscribers are matched. The early
         events are applied ARRIVEs first, the awaited teachers in wait_for_teachers order, which is the order
         in which the headless runner schedules them. A learner started (or restarted) mid-session resumes at
         the env's episode: teachers that left before it are already merged into the saved tables."""
