@@ -68,8 +68,8 @@ class SessionLog:
     last_status_stamp: float = None
 
     def add_transition(self, row, stamp):
-        if any((t["episode"], t["step"]) == (row["episode"], row["step"]) for t in self.transitions[-2:]):
-            return              # the env's answer to a re-requested Action: the same step again
+        if any({k: t[k] for k in row} == row for t in self.transitions[-2:]):
+            return              # the env's answer to a re-requested Action: the same Transition again
         self.transitions.append(dict(row, stamp=stamp))
         if row["episode"] == self.episodes - 1 and (row["done"] or row["truncated"]):
             self.final_transition_stamp = stamp

@@ -6,6 +6,8 @@ sends what no well-behaved node would, and prints what it sent as one JSON line 
     rogue.py feedback --teacher ID                        Feedback as ID for episode 10**9 and past steps
     rogue.py flood --ids 10 --rate 100 --full 1           Feedback from rogue ids, some at full rate
     rogue.py arrive --count 1000                          ARRIVEs of distinct ids in one burst
+    rogue.py fuzz --teacher ID                            for each Action, a Transition and a Feedback (as ID
+                                                          or a rogue) of that step with random other fields
 Each mode runs until --seconds pass or --limit messages went out (or SIGINT/SIGTERM)."""
 import argparse
 import json
@@ -14,7 +16,7 @@ import time
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("mode", choices=("transition", "action", "feedback", "flood", "arrive"))
+    parser.add_argument("mode", choices=("transition", "action", "feedback", "flood", "arrive", "fuzz"))
     parser.add_argument("--next-state", type=int, default=None)
     parser.add_argument("--done", action="store_true")
     parser.add_argument("--teacher", default="biased_right")
@@ -82,6 +84,26 @@ def main():
             for teacher_id in rogues:
                 count(feedback, Feedback(teacher_id=teacher_id, episode=0, step=0, state=2, action=1, value=1))
         periodic = node.create_timer(1.0 / args.rate, slow_round)
+    elif args.mode == "fuzz":
+        import numpy as np
+        rng = np.random.default_rng(7)
+        transitions = qos.publisher(node, Transition, "transition")
+        feedback = qos.publisher(node, Feedback, "feedback")
+        rewards = (float("nan"), float("inf"), -float("inf"), 1e308, -0.5, 1.0, 0.0)
+
+        def on_action(msg):
+            count(transitions, Transition(
+                episode=msg.episode, step=msg.step, state=int(rng.integers(0, 2**32)) if rng.random() < 0.5 else
+                msg.state, action=msg.action if rng.random() < 0.5 else int(rng.integers(0, 256)),
+                reward=float(rng.choice(rewards)) if rng.random() < 0.5 else float(rng.normal()),
+                next_state=int(rng.integers(0, 2**32)), done=bool(rng.random() < 0.5),
+                truncated=bool(rng.random() < 0.5), feedback_from=[] if rng.random() < 0.5 else ["x_1", args.teacher]))
+            count(feedback, Feedback(
+                teacher_id=args.teacher if rng.random() < 0.5 else "rogue\x1b[2J", episode=msg.episode,
+                step=msg.step if rng.random() < 0.5 else int(rng.integers(0, 2**32)),
+                state=int(rng.integers(0, 2**32)), action=int(rng.integers(0, 256)),
+                value=int(rng.integers(-128, 128))))
+        qos.subscription(node, Action, "action", on_action)
     elif args.mode == "arrive":
         events = qos.publisher(node, TeacherEvent, "teacher_events")
         time.sleep(1.0)         # discovery: the burst itself is the test

@@ -37,6 +37,8 @@ def genuine_steps(log, grid):
     steps = {}
     for row in log["transitions"]:
         s, a, ns = row["state"], row["action"], row["next_state"]
+        if max(s, ns) >= grid.num_states or a >= grid.num_actions:
+            continue
         if (ns == grid.next_state[s, a] and row["done"] == bool(grid.terminal[ns])
                 and row["reward"] == grid.reward[s, a]):
             steps.setdefault((row["episode"], row["step"]), row)
@@ -75,6 +77,19 @@ def test_feedback_for_episode_1e9_or_a_past_step_is_refused_and_changes_nothing(
     log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
     assert rogue_sent(processes, rogue) > 0
     assert log["statuses"][-1]["rejected_feedback"] > 0
+    assert_learner_equals_runner(log, tmp_path / "session.yaml")
+
+
+def test_fuzzed_transitions_and_feedback_at_the_live_learner_change_nothing(tmp_path, ros_env, processes):
+    """Random values in every field of a Transition and a Feedback for each step the learner takes."""
+    rogue = start_rogue(processes, "fuzz", "--teacher", "biased_right")
+    logs = tmp_path / "logs"
+    log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json", "--logs", logs)
+    assert rogue_sent(processes, rogue) > 40
+    last = log["statuses"][-1]
+    assert last["rejected_transitions"] > 0 and last["rejected_feedback"] > 0
+    assert "Traceback" not in (logs / "learner_node.log").read_text()
+    assert "\x1b" not in (logs / "learner_node.log").read_text() + (logs / "env_node.log").read_text()
     assert_learner_equals_runner(log, tmp_path / "session.yaml")
 
 
