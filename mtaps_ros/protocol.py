@@ -10,6 +10,8 @@ What each message means (topics and QoS: mtaps_ros/topics.py):
 - EnvState: where the env is, (episode, step, state) and its phase, republished on every change
   (transient_local, depth 1): a node that joins late, or restarts, learns the current step from it, and
   FINISHED tells every node that the session is over.
+Steps are named by their id (episode, step), counted from 0 in every message; env and learner check every
+message's id (and its state and action) against the step they are at.
 - Action: the learner's choice for step (episode, step); the learner publishes it again when no reply came
   within its reply_timeout (a re-request: the env answers a repeated Action with the same Transition).
 - Feedback: one teacher's judgement of the (state, action) of step (episode, step); at most one per
@@ -23,13 +25,12 @@ import re
 
 from mtaps_ros.core.learner import ARRIVE, LEAVE, LOST, NEVER
 
-__all__ = ["ARRIVE", "LEAVE", "LOST", "NEVER", "EVENT_CODES", "EVENT_KINDS", "EVENT_NAMES", "NO_LEAVE",
-           "leave_to_wire", "leave_from_wire", "RUNNING", "PAUSED", "FINISHED", "PHASE_NAMES", "POSITIVE",
-           "NEGATIVE", "ABSTAIN", "FEEDBACK_NAMES", "step_id", "is_teacher_id", "clean_text"]
+__all__ = ["ARRIVE", "LEAVE", "LOST", "NEVER", "EVENT_CODES", "EVENT_NAMES", "NO_LEAVE", "leave_to_wire",
+           "leave_from_wire", "RUNNING", "PAUSED", "FINISHED", "PHASE_NAMES", "POSITIVE", "NEGATIVE", "ABSTAIN",
+           "FEEDBACK_NAMES", "is_teacher_id", "clean_text"]
 
 # TeacherEvent.kind on the wire (TeacherEvent.msg) <-> the core's event kinds.
 EVENT_CODES = {ARRIVE: 0, LEAVE: 1, LOST: 2}
-EVENT_KINDS = {code: kind for kind, code in EVENT_CODES.items()}
 EVENT_NAMES = {code: kind.upper() for kind, code in EVENT_CODES.items()}
 
 # "Never leaves": NEVER (-1) in configs, the core and the runner; TeacherEvent.leave_episode is unsigned, so an
@@ -54,11 +55,6 @@ PHASE_NAMES = {RUNNING: "RUNNING", PAUSED: "PAUSED", FINISHED: "FINISHED"}
 # Feedback.value (Feedback.msg)
 POSITIVE, NEGATIVE, ABSTAIN = 1, -1, 0
 FEEDBACK_NAMES = {POSITIVE: "positive", NEGATIVE: "negative", ABSTAIN: "abstain"}
-
-
-def step_id(episode, step):
-    """A step's id, (episode, step): how env and learner agree on which step a message is about."""
-    return (int(episode), int(step))
 
 
 # A teacher id is a ROS name token: it names the teacher's node and its alive topic.

@@ -102,3 +102,13 @@ def test_the_intake_reads_the_teacher_id_of_any_feedback(teacher_id, frame_id, e
 def test_the_intake_never_raises_on_any_bytes(raw):
     from mtaps_ros.nodes.intake import cdr_teacher_id
     assert cdr_teacher_id(raw) is None or isinstance(cdr_teacher_id(raw), str)
+
+
+def test_the_protocol_codes_are_the_message_constants():
+    from mtaps_interfaces.msg import EnvState, Feedback, TeacherEvent
+    assert protocol.EVENT_CODES == {protocol.ARRIVE: TeacherEvent.ARRIVE, protocol.LEAVE: TeacherEvent.LEAVE,
+                                    protocol.LOST: TeacherEvent.LOST}
+    assert (protocol.RUNNING, protocol.PAUSED, protocol.FINISHED) == (EnvState.RUNNING, EnvState.PAUSED,
+                                                                      EnvState.FINISHED)
+    assert (protocol.POSITIVE, protocol.NEGATIVE, protocol.ABSTAIN) == (Feedback.POSITIVE, Feedback.NEGATIVE,
+                                                                        Feedback.ABSTAIN)

@@ -646,7 +646,9 @@ class LearnerNode(Node):
 
     def close(self):
         """Merge the present teachers and save (Ctrl-C, SIGTERM, or the end), and report feedback latency."""
-        self.merge_present()
+        if self.phase == RUNNING:           # stopped before the end: the summary of what was done
+            self.merge_present()
+            print(self.summary(), flush=True)
         self.save()
         self.status.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.events.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
