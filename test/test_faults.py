@@ -3,7 +3,6 @@ hostile participant (test/rogue.py) where a row needs one, and what must happen 
 the README's reliability table."""
 import json
 import os
-import shutil
 import signal
 import subprocess
 import time

@@ -24,7 +24,7 @@ from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
-from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Transition
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, TeacherEvent, Transition
 
 PARAMS = table.SHARED + table.ENV_NODE
 TIMEOUT_CHECK_PERIOD_S = 0.01
@@ -33,6 +33,8 @@ FINISHED_LINGER_S = 10.0
 # Answers kept for the current step at most: rogue ids cannot grow the env's memory.
 MAX_ANSWERS_PER_STEP = 10_000
 ACK_TIMEOUT_S = 2.0
+# Teacher ids whose Feedback is read at most (arrived or named by an Action): others cost no decoding.
+MAX_LISTENING = 10_000
 
 
 class EnvNode(Node):
@@ -59,8 +61,9 @@ class EnvNode(Node):
         self.env_state = qos.publisher(self, EnvState, "env_state")
         self.heartbeat = self.create_publisher(Empty, qos.ENV_ALIVE, qos.ALIVE)   # how the learner notices a kill -9
         self.action_subscription = qos.subscription(self, Action, "action", self.on_action)
-        self.listening = set()        # the teachers the last Action named: whose Feedback the env reads
+        self.listening = set()        # teachers whose Feedback the env reads: every arrived one (bounded)
         FeedbackIntake(self, self.listening.__contains__, self.on_feedback, self.on_unwanted_feedback)
+        qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.create_timer(TIMEOUT_CHECK_PERIOD_S if self.lockstep else 1.0 / self.p["rate"],
                           self.on_timeout_check if self.lockstep else self.on_tick)
         self.publish_info()
@@ -103,8 +106,7 @@ class EnvNode(Node):
                                      f"action {self.pending.action} came first and is applied")
             return
         self.pending = msg
-        self.listening.clear()
-        self.listening.update(msg.present_teachers)
+        self.listen_to(msg.present_teachers)
         self.deadline = time.monotonic() + self.p["feedback_timeout"]
         if self.lockstep:
             self.step_if_answered()
@@ -120,9 +122,19 @@ class EnvNode(Node):
             return f"action {msg.action} (the map has {self.grid.num_actions} actions)"
         return ""
 
+    def on_teacher_event(self, msg):
+        """An arrival: its Feedback may reach the env before the first Action that names it."""
+        if msg.kind == TeacherEvent.ARRIVE:
+            self.listen_to([msg.teacher_id])
+
+    def listen_to(self, teacher_ids):
+        for teacher_id in teacher_ids:
+            if len(self.listening) < MAX_LISTENING:
+                self.listening.add(teacher_id)
+
     def on_unwanted_feedback(self, teacher_id):
-        self.refusals.refuse("feedback", lambda: f"teacher_id {protocol.clean_text(teacher_id)}: not named by the "
-                             "last Action")
+        self.refusals.refuse("feedback", lambda: f"teacher_id {protocol.clean_text(teacher_id)}: no ARRIVE, and "
+                             "named by no Action")
 
     def on_feedback(self, msg):
         if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:

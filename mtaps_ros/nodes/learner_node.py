@@ -53,7 +53,8 @@ UNHEARD_WATCH_S = 30.0
 FEEDBACK_TRIES = 3
 # Steps remembered for feedback that comes after its step (a person judging what they saw).
 HISTORY_STEPS = 200
-# Feedback held for steps the learner has not taken yet (up to the end of the next episode), at most.
+# Feedback (and Transitions) held for steps the learner has not taken yet (up to the end of the next
+# episode), at most: a replay can deliver them before the learner takes the step.
 EARLY_FEEDBACK_MAX = 1000
 # A header stamp further than this from the learner's clock is not a time (e.g. `ros2 topic pub` leaves 0).
 STAMP_PLAUSIBLE_S = 3600.0
@@ -110,6 +111,8 @@ class LearnerNode(Node):
         self.members = {}                   # teacher id -> Teacher: what is known of its membership
         self.turn = None                    # the step awaiting its reply
         self.early = {}                     # (episode, step) -> {teacher id: Feedback} for a step not taken yet
+        self.early_transitions = {}         # (episode, step) -> [Transition] for a step not taken yet (a replay)
+        self.draining = False               # take_early() is running
         self.history = OrderedDict()        # (episode, step) -> (state, action, {teacher id: value}, asked again)
         self.saved_teacher_tables = {}      # teacher id -> (q, f, feedback count) from the tables file
         self.refusals = Refusals(self.get_logger())
@@ -367,9 +370,26 @@ class LearnerNode(Node):
         action = int(self.learner.act([state], self.stream.row(episode, step)[None])[0])
         self.turn = Turn(episode, step, state, action, time.monotonic())
         self.publish_action()
-        for msg in self.early.pop((episode, step), {}).values():     # checked now that the step is known
-            self.on_feedback(msg)
-        self.early = {key: held for key, held in self.early.items() if key > self.turn.id}
+        if not self.draining:
+            self.take_early()
+
+    def take_early(self):
+        """Feedback and Transitions that came before their step, checked now that the step is taken: in a loop,
+        not by recursion (the steps they complete call act() again)."""
+        self.draining = True
+        try:
+            while self.turn is not None and (self.turn.id in self.early or self.turn.id in self.early_transitions):
+                step_id = self.turn.id
+                for msg in self.early.pop(step_id, {}).values():
+                    self.on_feedback(msg)
+                for msg in self.early_transitions.pop(step_id, []):
+                    if self.turn is not None and self.turn.id == step_id:
+                        self.on_transition(msg)
+        finally:
+            self.draining = False
+        if self.turn is not None:
+            self.early = {key: held for key, held in self.early.items() if key > self.turn.id}
+            self.early_transitions = {key: held for key, held in self.early_transitions.items() if key > self.turn.id}
 
     def publish_action(self):
         turn = self.turn
@@ -380,6 +400,11 @@ class LearnerNode(Node):
         self.actions.publish(msg)
 
     def on_transition(self, msg):
+        step_id = (msg.episode, msg.step)
+        if self.turn is not None and self.turn.id < step_id <= (self.turn.episode + 1, self.info.max_moves) \
+                and sum(map(len, self.early_transitions.values())) < EARLY_FEEDBACK_MAX:
+            self.early_transitions.setdefault(step_id, []).append(msg)     # checked once the step is taken
+            return
         if self.turn is None or (msg.episode, msg.step) in self.history:
             if (msg.episode, msg.step) not in self.history:      # not a repeat of one learned (a re-request's)
                 self.refusals.refuse("transitions", lambda: f"({msg.episode}, {msg.step}): the learner awaits none")
