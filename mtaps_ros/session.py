@@ -90,6 +90,8 @@ class SessionLog:
     last_status_stamp: float = None
 
     def add_transition(self, row, stamp):
+        if any({k: t[k] for k in row} == row for t in self.transitions[-2:]):
+            return              # the env's answer to a re-requested Action: the same Transition again
         self.transitions.append(dict(row, stamp=stamp))
         if row["episode"] == self.episodes - 1 and (row["done"] or row["truncated"]):
             self.final_transition_stamp = stamp
@@ -222,10 +224,11 @@ class Children:
         return name in self.procs and self.procs[name].poll() is None
 
     def failed(self):
-        """(name, exit code) of a process that ended with an error, else None (a teacher's exit 0 is a LEAVE)."""
+        """(name, exit code) of a process that ended with an error, else None (a teacher's exit 0 is a LEAVE,
+        the env's and the learner's the end of the session)."""
         for name, proc in self.procs.items():
             code = proc.poll()
-            if code not in (None, 0) or (code == 0 and name in ("env_node", "learner_node", "recorder")):
+            if code not in (None, 0) or (code == 0 and name == "recorder"):
                 return name, code
         return None
 

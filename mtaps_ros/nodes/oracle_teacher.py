@@ -8,6 +8,7 @@ likelihood and accuracy can be set while it runs (`ros2 param set`)."""
 import sys
 from dataclasses import replace
 
+from mtaps_ros import protocol
 from mtaps_ros.core import params as table
 from mtaps_ros.core.teachers import TeacherModel, teacher_params
 from mtaps_ros.nodes import runtime

@@ -32,8 +32,7 @@ class TeacherNode(Node):
         self.feedback = qos.publisher(self, Feedback, "feedback")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, Action, "action", self.on_action)
-        env_state_topic, env_state_profile = qos.ENV_STATE
-        self.create_subscription(EnvState, env_state_topic, self.on_env_state, env_state_profile)
+        qos.subscription(self, EnvState, "env_state", self.on_env_state)
 
     def respond(self, state, action):
         """The feedback on taking `action` in `state`: +1, -1, 0 (abstain) or None (no reply)."""
