@@ -243,7 +243,7 @@ def test_session_end_reaches_the_person_who_leaves_and_is_merged(tmp_path, ros_e
         assert exit_code(tmux) == 0 and after == before
         assert "THE SESSION IS OVER" in screen and "the session is over: 1 positive, 0 negative" in screen
         leave = wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
-        assert leave[0]["episode"] == 2
+        assert leave[0]["episode"] == 3     # present to the end: the first episode that never starts
         wait_for(lambda: any("alice" in s["merged_teacher_ids"] for s in log.statuses), 10,
                  message="the merge of alice's tables")
 

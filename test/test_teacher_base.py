@@ -11,7 +11,7 @@ from mtaps_interfaces.msg import EnvState
 from mtaps_ros.nodes import qos
 rclpy.init()
 node = rclpy.create_node("finisher")
-topic, profile = qos.ENV_STATE
+topic, profile = qos.TOPICS["env_state"]
 node.create_publisher(EnvState, topic, profile).publish(EnvState(phase=EnvState.FINISHED, episode=20, episodes=20))
 while rclpy.ok():
     rclpy.spin_once(node, timeout_sec=0.1)

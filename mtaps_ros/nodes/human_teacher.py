@@ -176,10 +176,10 @@ class HumanTeacher(Node):
     def close(self):
         """The last feedback and study log entries delivered, then LEAVE, before the process exits: a LEAVE
         sent first could be merged before the feedback that preceded it."""
-        for publisher in (self.feedback, self.key_log):
-            publisher.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         if self.presence is not None:
-            self.presence.leave(self.current_episode())
+            self.presence.leave(self.current_episode(), delivered_first=(self.feedback, self.key_log))
+        else:
+            self.key_log.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
 
     # --- drawing -----------------------------------------------------------------------------------------
     def mark_drawn(self, now):

@@ -43,6 +43,12 @@ class FeedbackIntake:
 
     def on_raw(self, raw):
         self.take(raw)
+        self.drain()
+
+    def drain(self):
+        """Handle every message already queued. The learner calls it before it applies a LEAVE or a LOST: the
+        executor serves the events subscription before this one, so without it a teacher's last feedback,
+        delivered before its LEAVE, could be handled after the merge and lost."""
         handle = self.subscription.handle
         with handle:
             while (taken := handle.take_message(Feedback, True)) is not None:

@@ -132,8 +132,9 @@ class LearnerNode(Node):
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness))
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
-        FeedbackIntake(self, lambda teacher_id: self.learner is not None and teacher_id in self.learner.teachers,
-                       self.on_feedback, self.on_unwanted_feedback)
+        self.intake = FeedbackIntake(
+            self, lambda teacher_id: self.learner is not None and teacher_id in self.learner.teachers,
+            self.on_feedback, self.on_unwanted_feedback)
         self.create_timer(POLL_S, self.on_poll)
         if self.p["save_period"] > 0:
             self.create_timer(self.p["save_period"], self.periodic_save)
@@ -266,6 +267,8 @@ class LearnerNode(Node):
             self.start_if_ready()
             return
         if self.phase == RUNNING:
+            if msg.kind == TeacherEvent.LEAVE:
+                self.intake.drain()         # the feedback the teacher sent before its LEAVE comes first
             before = self.event_footprint()
             self.apply_event(msg)
             if self.event_footprint() != before:    # it took effect now, not at a later episode's start
@@ -345,6 +348,7 @@ class LearnerNode(Node):
         teacher = self.members.get(teacher_id)
         if self.phase != RUNNING or teacher is None or teacher.left or teacher_id not in self.learner.teachers:
             return
+        self.intake.drain()                     # what it sent before it died is learned before the merge
         teacher.left = teacher.lost = True
         if not teacher.heard:                   # never heard: a while longer to be heard, then let go
             self.after(UNHEARD_WATCH_S, lambda: teacher.heard or not teacher.lost or self.unwatch(teacher_id))

@@ -24,11 +24,15 @@ class Presence:
                                                   leave_episode=leave, description=description))
         self.arrived = True
 
-    def leave(self, episode):
-        """LEAVE once, and wait until the subscribers have it, so it is not lost when the process exits."""
+    def leave(self, episode, delivered_first=()):
+        """LEAVE once, and wait until the subscribers have it, so it is not lost when the process exits. The
+        publishers in `delivered_first` (the teacher's feedback) are acknowledged first: a feedback still in
+        flight when the LEAVE is merged would be lost."""
         if not self.arrived or self.left:
             return
         self.left = True
+        for publisher in delivered_first:
+            publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_TIMEOUT_S))
         self.events.publish(convert.teacher_event(self.teacher_id, TeacherEvent.LEAVE, episode, self.stamp()))
         self.events.wait_for_all_acked(Duration(seconds=LEAVE_ACK_TIMEOUT_S))
 

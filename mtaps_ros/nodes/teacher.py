@@ -61,7 +61,7 @@ class TeacherNode(Node):
             return
         self.episode = max(self.episode, msg.episode)
         if 0 <= self.leave_episode <= msg.episode:
-            self.presence.leave(self.leave_episode)
+            self.presence.leave(self.leave_episode, delivered_first=(self.feedback,))
             self.finished = True
             return
         if self.teacher_id not in msg.present_teachers:
@@ -78,9 +78,10 @@ class TeacherNode(Node):
     def on_env_state(self, msg):
         if msg.phase == EnvState.FINISHED and not self.finished:
             self.get_logger().info(f"session over after {msg.episodes} episodes: leaving")
-            self.presence.leave(msg.episodes)   # the episode that never starts: present to the very end
+            # the episode that never starts: present to the very end
+            self.presence.leave(msg.episodes, delivered_first=(self.feedback,))
             self.finished = True
 
     def close(self):
         """Stopped before its leave episode (Ctrl-C, SIGTERM, the session ending): say LEAVE now."""
-        self.presence.leave(self.episode)
+        self.presence.leave(self.episode, delivered_first=(self.feedback,))
