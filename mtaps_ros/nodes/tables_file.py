@@ -52,6 +52,13 @@ class TablesFile:
             if arrays[key].shape != shape:
                 raise BadInput(f"{self.source}: tables_file: {self.path}: {key} has shape {arrays[key].shape}, "
                                f"this map needs {shape}; it is left as it is")
+        teachers = arrays.get("teacher_ids", np.array([])).shape
+        expected = {"teacher_q": teachers + shape, "teacher_f": teachers + shape,
+                    "teacher_feedback_count": teachers + shape[:1]}
+        for key, want in expected.items():
+            if teachers[0] and (key not in arrays or arrays[key].shape != want):
+                raise BadInput(f"{self.source}: tables_file: {self.path}: {key} does not fit its "
+                               f"{teachers[0]} teachers' tables of shape {shape}; it is left as it is")
         self.usable = True
         return arrays
 
