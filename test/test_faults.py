@@ -296,7 +296,8 @@ def test_saves_are_atomic_and_periodic(tmp_path, processes):
         learner.wait(5)
         with np.load(tables) as data:                   # whole, whatever moment the kill came
             assert data["global_q"].shape == (1, 15, 4)
-        assert not list(tmp_path.glob("*.partial"))
+        # a kill during a save leaves its temporary file, which the next start removes: they never pile up
+        assert len(list(tmp_path.glob("*.partial"))) <= 1
 
 
 @pytest.mark.parametrize("way_out", ["SIGINT", "SIGTERM", "end of session"])

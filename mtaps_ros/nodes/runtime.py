@@ -103,7 +103,7 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
     # Our own handlers: rclpy's would shut the context down before close() could publish LEAVE.
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
-    node = None
+    node = executor = None
     try:
         node = build_node(options, source)
         executor = SingleThreadedExecutor()
@@ -118,4 +118,6 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
         if node is not None:
             node.close()
             node.destroy_node()
+        if executor is not None:    # now, not in its __del__ after shutdown (a traceback on stderr then)
+            executor.shutdown()
         rclpy.try_shutdown()

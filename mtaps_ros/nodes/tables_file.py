@@ -4,11 +4,13 @@
 - A file that does not load (corrupt, truncated, another shape) is refused with one line, and never written
   over afterwards.
 - Saves are atomic: a temporary file in the same folder, fsync, rename, so a crash or a full disk leaves the
-  previous file whole. A failed save is one logged line, not a traceback.
+  previous file whole (the next start removes a temporary file a kill left). A failed save is one logged
+  line, not a traceback.
 
 Keys: `global_q`, `global_f` ((1, S, A)), and, since resumption, `episode` and the present teachers'
 `teacher_ids`, `teacher_q`, `teacher_f` ((n, 1, S, A)) and `teacher_feedback_count`, so that a learner
 killed and started again resumes with them. Files with only the global tables still load."""
+import glob
 import os
 import zipfile
 
@@ -37,6 +39,8 @@ class TablesFile:
         """The saved arrays ({} when there is no file); BadInput naming the file when it cannot be used."""
         if not self.path:
             return {}
+        for stale in glob.glob(glob.escape(self.path) + ".*.partial"):     # a learner killed while saving
+            os.unlink(stale)
         if not os.path.exists(self.path):
             self.usable = True
             return {}
