@@ -240,7 +240,7 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
         print(f"{prog}: {shown(rcl_error_line(error))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     stop = StopRequest()
-    node = None
+    node = executor = None
     try:
         node = build_node(options, source)
         executor = SingleThreadedExecutor()
@@ -255,4 +255,6 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
         if node is not None:
             node.close()
             node.destroy_node()
+        if executor is not None:    # now, not in its __del__ after shutdown (a traceback on stderr then)
+            executor.shutdown()
         rclpy.try_shutdown()
