@@ -260,8 +260,7 @@ def test_bad_qos_text_is_refused_naming_where():
 def test_the_committed_sample_session_opens_in_rosbags_both_ways(tmp_path):
     sample = Path(__file__).resolve().parent.parent / "bags" / "sample"
     ours = {topic: record.message_count for topic, record in BagReader(sample).topics().items()}
-    # /mtaps/env/state is newer than the committed sample (recorded before env_node published it).
-    assert all(ours[topic] > 0 for topic in DESIGN_TOPICS if topic != "/mtaps/env/state")
+    assert all(ours[topic] > 0 for topic in DESIGN_TOPICS)
     with AnyReader([sample], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
         assert all(reader.typestore.hash_rihs01(c.msgtype) == c.digest for c in reader.connections)

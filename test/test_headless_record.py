@@ -59,8 +59,7 @@ def test_topics_offer_the_live_nodes_qos(recorded):
     recorded_topics = BagReader(trial_bag_path(record_dir, "dm_taps", 0)).topics()
     for topic, profile in live_qos.TOPICS.values():
         offered = recorded_topics[topic]
-        # EnvState is the live env's (late joiners, the session's end): the headless runner has no env node.
-        assert offered.message_count > 0 or topic == "/mtaps/env/state"
+        assert offered.message_count > 0
         (stored,) = load_profiles(offered.offered_qos_profiles, topic)
         assert (stored["reliability"], stored["durability"], stored["history"], stored["depth"]) == (
             profile.reliability.name.lower(), profile.durability.name.lower(), profile.history.name.lower(),

@@ -21,7 +21,7 @@ def test_every_message_decodes_as_the_library_decodes_it(recorded):
     library = list(BagReader(bag).messages())
     fast = list(BagReader(bag, FastDecoderFactory()).messages())
     # EnvState is the live env's (late joiners, the session's end): the headless runner has no env node.
-    assert {m.topic for m in fast} == set(TOPICS) - {"/mtaps/env/state"}
+    assert {m.topic for m in fast} == set(TOPICS)
     assert len(fast) == len(library) > 100
     for mine, theirs in zip(fast, library):
         assert (mine.topic, mine.log_time_ns) == (theirs.topic, theirs.log_time_ns)

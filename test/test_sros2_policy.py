@@ -8,7 +8,7 @@ from pathlib import Path
 from mtaps_ros import topics
 
 POLICY = Path(__file__).resolve().parent.parent / "config" / "sros2" / "policy.xml"
-ENV_STATE = "/mtaps/env/state"      # the shared EnvState contract (docs: ownership), not yet in topics.py here
+ENV_STATE = topics.ENV_STATE.name
 TEACHERS = ("biased_right", "biased_left", "alice")
 
 

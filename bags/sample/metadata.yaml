@@ -4,10 +4,10 @@ rosbag2_bagfile_information:
   relative_file_paths:
   - sample_0.mcap
   starting_time:
-    nanoseconds_since_epoch: 1797330421096004718
+    nanoseconds_since_epoch: 1797333571339260965
   duration:
-    nanoseconds: 8465604169
-  message_count: 312
+    nanoseconds: 3017983667
+  message_count: 405
   topics_with_message_count:
   - topic_metadata:
       name: /mtaps/action
@@ -19,7 +19,7 @@ rosbag2_bagfile_information:
         \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
         \  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_a45e3d01b3afef1d4d3d9bda5edf43cbba54076f4aa55100d4823a5112f5a4d6
-    message_count: 95
+    message_count: 94
   - topic_metadata:
       name: /mtaps/transition
       type: mtaps_interfaces/msg/Transition
@@ -40,13 +40,13 @@ rosbag2_bagfile_information:
         \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
         \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
         \  avoid_ros_namespace_conventions: false"
-      type_description_hash: RIHS01_62ed96bd53a4d6e253fa677910dbbbb0af360affd85e009e2224a3a971f9b70f
-    message_count: 95
+      type_description_hash: RIHS01_8d1130e63b5872dc4b552fa6f2e3f927a8a258d533adeff700c38b9f5029ef1a
+    message_count: 94
   - topic_metadata:
       name: /mtaps/teacher_events
       type: mtaps_interfaces/msg/TeacherEvent
       serialization_format: cdr
-      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
+      offered_qos_profiles: "- history: keep_last\n  depth: 1000\n  reliability: reliable\n\
         \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
         \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
         \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
@@ -76,6 +76,33 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_4cc63e66adce689c2eb6a865ed81abed6a6c41c0563a654c79bc6c0efa622138
     message_count: 1
   - topic_metadata:
+      name: /mtaps/env/state
+      type: mtaps_interfaces/msg/EnvState
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 1\n  reliability: reliable\n\
+        \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
+        \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_a26cceffd4ab2508e74632a450a5cd5292387c4bd70dfe6b6baa899590c729d6
+    message_count: 95
+  - topic_metadata:
+      name: /mtaps/parameter_changes
+      type: rcl_interfaces/msg/ParameterEvent
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
+        \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
+        \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  avoid_ros_namespace_conventions: false\n- history: unknown\n\
+        \  depth: 0\n  reliability: reliable\n  durability: transient_local\n  deadline:\n\
+        \    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n\
+        \    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n\
+        \    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions:\
+        \ false"
+      type_description_hash: RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
+    message_count: 0
+  - topic_metadata:
       name: /mtaps/teachers/biased_left/alive
       type: std_msgs/msg/Empty
       serialization_format: cdr
@@ -97,14 +124,25 @@ rosbag2_bagfile_information:
         \ false"
       type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
     message_count: 0
+  - topic_metadata:
+      name: /mtaps/env/alive
+      type: std_msgs/msg/Empty
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 1\n    nsec: 0\n  avoid_ros_namespace_conventions:\
+        \ false"
+      type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
+    message_count: 0
   compression_format: ''
   compression_mode: ''
   files:
   - path: sample_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797330421096004718
+      nanoseconds_since_epoch: 1797333571339260965
     duration:
-      nanoseconds: 8465604169
-    message_count: 312
+      nanoseconds: 3017983667
+    message_count: 405
   custom_data: null
   ros_distro: jazzy
