@@ -156,3 +156,21 @@ def test_messages_that_do_not_fit_the_grid_are_left_out_and_counted(recorded, tm
     assert odd["episode_reward"] == whole["episode_reward"] and odd["teachers"] == whole["teachers"]
     done = mtaps("score", bag_path, "--out", tmp_path / "out")
     assert "left out 2 /mtaps/transition messages" in done.stderr
+
+
+def test_a_step_asked_again_scores_once(tmp_path):
+    """A learner with no reply asks for its step again; the env repeats the Transition and the teachers their
+    answer. The bag then holds the step twice, the learner learned it once, and so does the score."""
+    from conftest import ROOT
+    from mtaps_ros.bag.score import score_session
+    from mtaps_ros.bag.session import SCORED_TOPICS, session_from_messages
+
+    messages = [(m.topic, m.message) for m in BagReader(ROOT / "bags" / "sample").messages(SCORED_TOPICS)]
+    asked = next(i for i, (topic, m) in enumerate(messages) if topic == "/mtaps/transition" and m.episode == 3)
+    step = messages[asked][1]
+    answers = [(topic, m) for topic, m in messages if topic == "/mtaps/feedback"
+               and (m.episode, m.step) == (step.episode, step.step)]
+    assert answers
+    repeated = messages[:asked + 1] + [messages[asked]] + answers + messages[asked + 1:]
+    once, twice = (score_session(session_from_messages("sample", msgs)) for msgs in (messages, repeated))
+    assert once == twice

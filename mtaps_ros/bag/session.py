@@ -90,9 +90,35 @@ def session_from_messages(path, messages, cut=None):
         kept[topic] = [m for m in by_topic[topic] if check(m)]
         if len(kept[topic]) < len(by_topic[topic]):
             malformed[topic] = len(by_topic[topic]) - len(kept[topic])
-    return Session(path=str(path), env_info=info, feedback=kept[TOPIC_FEEDBACK],
-                   transitions=kept[TOPIC_TRANSITION], statuses=kept[TOPIC_STATUS],
+    transitions, asked_again = first_of_each_step(kept[TOPIC_TRANSITION])
+    return Session(path=str(path), env_info=info, feedback=without_answers_again(kept[TOPIC_FEEDBACK], asked_again),
+                   transitions=transitions, statuses=kept[TOPIC_STATUS],
                    events=kept[TOPIC_EVENTS], cut=cut, malformed=malformed)
+
+
+def first_of_each_step(transitions):
+    """(the first Transition of every step, the steps that came more than once). A learner that had no reply
+    asks for its step again and the env answers with the same Transition: one step, learned once."""
+    first, again = {}, set()
+    for transition in transitions:
+        step = (transition.episode, transition.step)
+        if step in first:
+            again.add(step)
+        else:
+            first[step] = transition
+    return list(first.values()), again
+
+
+def without_answers_again(feedback, asked_again):
+    """The Feedback without a teacher's identical answer to a step asked again: the learner applies it once."""
+    seen, kept = set(), []
+    for message in feedback:
+        judgement = (message.teacher_id, message.episode, message.step, message.value)
+        if (message.episode, message.step) in asked_again and judgement in seen:
+            continue
+        seen.add(judgement)
+        kept.append(message)
+    return kept
 
 
 @contextlib.contextmanager
