@@ -18,7 +18,8 @@ WRITE_PERIOD_S = 0.05
 
 
 class ObservedLog:
-    """SessionLog's lists and latest status, read from the observer's file on every access."""
+    """SessionLog's lists and latest status, and the publishers each subscription is matched with, read from
+    the observer's file on every access."""
 
     def __init__(self, path):
         self.path = Path(path)
@@ -32,6 +33,8 @@ class ObservedLog:
     def __getattr__(self, name):
         if name in ("transitions", "feedback", "events", "statuses"):
             return self.data().get(name, [])
+        if name == "matched":       # topic -> publishers matched to the observer's subscription on it
+            return self.data().get(name, {})
         raise AttributeError(name)
 
     @property
@@ -77,8 +80,9 @@ def main(out):
     while not stop.requested:
         executor.spin_once(timeout_sec=WRITE_PERIOD_S)
         if time.monotonic() >= next_write:
+            matched = {sub.topic_name: sub.get_publisher_count() for sub in node.subscriptions}
             text = json.dumps({"transitions": log.transitions, "feedback": log.feedback, "events": log.events,
-                               "statuses": log.statuses})
+                               "statuses": log.statuses, "matched": matched})
             if text != written:
                 partial = Path(f"{out}.partial")
                 partial.write_text(text)

@@ -36,8 +36,13 @@ def write_config(tmp_path, rate=4.0, episodes=100000):
     return config
 
 
-def start_session(processes, config, observers=1):
+def start_session(processes, config, log, observers=1):
+    """env_node, then learner_node once the test's observer is matched with the env's Transition publisher: a
+    Transition is volatile, so an observer not matched yet when the first step goes out would miss it (the
+    learner's own start gate only knows that its status reaches the observer)."""
     processes.node("env_node", "--ros-args", "--params-file", config)
+    wait_for(lambda: log.matched.get("/mtaps/transition", 0) >= 1, 30,
+             message="the observer matched with the env's Transition publisher")
     return processes.node("learner_node", "--ros-args", "--params-file", config,
                           "-p", f"wait_for_subscribers:={observers}")
 
@@ -111,7 +116,7 @@ def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, proc
         # The teacher first: it waits for the env's state and for the learner to hear it before it joins.
         settings = start_teacher(tmux, tmp_path, "alice")
         assert "Task:" in tmux.screen() and "Legend: S start   G goal" in tmux.screen()
-        start_session(processes, config)
+        start_session(processes, config, log)
         joined(tmux, "alice", log)
         screen = teach(tmux, "alice", log, ["+", "-", "="])
         tmux.type("q")
@@ -156,7 +161,7 @@ def test_a_first_press_right_after_the_first_screen_reaches_the_learner(tmp_path
     """The teacher joins only once the learner hears it: a key pressed as soon as it shows a move is not lost."""
     config = write_config(tmp_path)
     with observing(ros_env) as log:
-        start_session(processes, config)
+        start_session(processes, config, log)
         start_teacher(tmux, tmp_path, "alice")
         wait_screen(tmux, lambda s: shown_move(s) and "teaching now: you" in s, 30, "alice joined")
         tmux.type_literally("+")
@@ -176,7 +181,7 @@ def test_scripted_participant_presses_are_credited_to_the_move_judged(tmp_path, 
     bag = tmp_path / "bag"
     processes.node("recorder", "--ros-args", "-p", f"output:={bag}")
     with observing(ros_env) as log:
-        start_session(processes, config, observers=2)
+        start_session(processes, config, log, observers=2)
         start_teacher(tmux, tmp_path, "alice")
         joined(tmux, "alice", log)
         judged = participant(tmux, delays=[0.6, 1.1, 0.8, 1.15], presses=4)
@@ -199,7 +204,7 @@ def test_undo_cancels_exactly_and_the_study_log_records_every_key(tmp_path, ros_
     bag = tmp_path / "bag"
     recorder = processes.node("recorder", "--ros-args", "-p", f"output:={bag}")
     with observing(ros_env) as log:
-        start_session(processes, config, observers=2)
+        start_session(processes, config, log, observers=2)
         start_teacher(tmux, tmp_path, "alice")
         joined(tmux, "alice", log)
         teach(tmux, "alice", log, ["+", "u", "-"])
@@ -235,7 +240,7 @@ def test_session_end_reaches_the_person_who_leaves_and_is_merged(tmp_path, ros_e
     config = write_config(tmp_path, rate=8.0, episodes=3)
     with observing(ros_env) as log:
         settings = start_teacher(tmux, tmp_path, "alice")
-        start_session(processes, config)
+        start_session(processes, config, log)
         joined(tmux, "alice", log)
         teach(tmux, "alice", log, ["+"])
         before, after = exited(*settings)
@@ -251,7 +256,7 @@ def test_session_end_reaches_the_person_who_leaves_and_is_merged(tmp_path, ros_e
 def test_closing_the_window_sends_leave_not_lost(tmp_path, ros_env, processes, tmux):
     config = write_config(tmp_path)
     with observing(ros_env) as log:
-        start_session(processes, config)
+        start_session(processes, config, log)
         window = tmux.new_window()
         start_teacher(tmux, tmp_path, "alice", target=window)
         joined(tmux, "alice", log, target=window)
@@ -268,7 +273,7 @@ def test_two_people_at_once_see_each_other_and_a_late_one_joins_at_the_current_e
         tmp_path, ros_env, processes, tmux):
     config = write_config(tmp_path, rate=8.0)
     with observing(ros_env) as log:
-        start_session(processes, config)
+        start_session(processes, config, log)
         start_teacher(tmux, tmp_path, "alice")
         joined(tmux, "alice", log)
         wait_for(lambda: log.transitions and log.transitions[-1]["episode"] >= 1, 30, message="episode 1")
@@ -287,7 +292,7 @@ def test_two_people_at_once_see_each_other_and_a_late_one_joins_at_the_current_e
 def test_a_duplicate_or_empty_id_is_refused(tmp_path, ros_env, processes, tmux):
     config = write_config(tmp_path)
     with observing(ros_env) as log:
-        start_session(processes, config)
+        start_session(processes, config, log)
         start_teacher(tmux, tmp_path, "alice")
         joined(tmux, "alice", log)
         window = tmux.new_window()

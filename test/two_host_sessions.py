@@ -77,6 +77,7 @@ def long_session_config(out_dir, episodes=400):
     config = yaml.safe_load((ROOT / "config" / "sessions" / "demo.yaml").read_text())
     config["env_node"]["ros__parameters"]["episodes"] = episodes
     config["mtaps"]["ros__parameters"].update(episodes=episodes, teachers=["biased_right"])
+    config["learner_node"]["ros__parameters"]["wait_for_teachers"] = ["biased_right"]
     config["biased_right"]["ros__parameters"]["leave_episode"] = -1
     del config["biased_left"]
     path = Path(out_dir) / "long.yaml"
