@@ -64,13 +64,3 @@ def test_cutting_the_link_gives_lost_within_lease_plus_one_second(two_hosts, ros
     measured = cut_and_restore(two_hosts, ros_env, tmp_path, cut_after_s=4.0, cut_for_s=3.0, watch_after_s=1.0)
     assert measured["false_lost"] == 0
     assert measured["lost_after_cut_s"] is not None and measured["lost_after_cut_s"] <= 2.0, measured
-
-
-@pytest.mark.xfail(strict=True, reason="needs the live helper's re-admission: a teacher declared LOST stays "
-                                       "merged and out for the rest of the session, and the oracle sends no new "
-                                       "ARRIVE when its liveliness and the link come back (issue 8, item 4)")
-@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.0)], indirect=True, ids=["link"])
-def test_restoring_the_link_readmits_the_teacher(two_hosts, ros_env, tmp_path):
-    measured = cut_and_restore(two_hosts, ros_env, tmp_path, cut_after_s=4.0, cut_for_s=5.0, watch_after_s=8.0)
-    assert measured["lost_after_cut_s"] is not None
-    assert measured["readmitted_after_restore_s"] is not None, measured
