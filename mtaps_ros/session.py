@@ -288,6 +288,7 @@ class Supervisor:
         self.bag_parts = [record_dir] if record_dir else []
         self.dead_parts = []
         self.finish_deadline = None
+        self.learner_finished = False   # the learner exited 0: it does so only at the session's end, saved
 
     def note(self, text):
         self.notes.append(text)
@@ -306,6 +307,8 @@ class Supervisor:
                 self.dead_teachers[name] = (len(self.log.events), time.monotonic() + self.LOST_FALLBACK_S)
         self.check_lost()
         self.check_resumed()
+        if self.learner_finished:
+            return True
         if self.finish_deadline is not None and time.monotonic() > self.finish_deadline and not self.log.complete:
             self.problem = self.problem or "a node ended before the session's last episode"
         return self.problem is not None
@@ -326,6 +329,11 @@ class Supervisor:
             self.note(f"the recorder of {bag} died ({exit_text(code)}): recording goes on into {part}")
 
     def stepper_ended(self, name, code):
+        if code == 0 and name == "learner_node":
+            # The learner ends the session itself (FINISHED: merged, saved, its last status published). The
+            # log's own test can be kept open by a rogue's Transitions, which the log cannot tell from the env's.
+            self.learner_finished = True
+            return
         if code == 0:
             self.finish_deadline = time.monotonic() + self.FINISH_GRACE_S
             return
@@ -459,12 +467,13 @@ def run(args):
         if problem is None:
             supervisor = Supervisor(children, log, config_path, config, args.record, leave_sender(observer))
             spin_until(executor, lambda: log.complete or supervisor.must_stop(), args.timeout, stop)
-            if log.complete:    # the env's FINISHED reaches the teachers: each says LEAVE and exits by itself
+            finished = log.complete or supervisor.learner_finished
+            if finished:        # the env's FINISHED reaches the teachers: each says LEAVE and exits by itself
                 spin_until(executor, lambda: not any(map(children.running, teacher_names(children.procs))),
                            TEACHERS_LEAVE_S, stop)
             if supervisor.problem:
                 problem = supervisor.problem
-            elif not log.complete:
+            elif not finished:
                 problem = f"the session did not finish {config.episodes} episodes within {args.timeout:.0f} s"
         seconds = time.monotonic() - started
     except Interrupted:
