@@ -8,7 +8,8 @@ sends what no well-behaved node would, and prints what it sent as one JSON line 
     rogue.py arrive --count 1000                          ARRIVEs of distinct ids in one burst
     rogue.py fuzz --teacher ID                            for each Action, a Transition and a Feedback (as ID
                                                           or a rogue) of that step with random other fields
-Each mode runs until --seconds pass or --limit messages went out (or SIGINT/SIGTERM)."""
+Each mode prints "ready" once its publishers and subscriptions exist, and runs until --seconds pass or
+--limit messages went out (or SIGINT/SIGTERM)."""
 import argparse
 import json
 import time
@@ -113,6 +114,7 @@ def main():
 
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    print("ready", flush=True)
     deadline = time.monotonic() + args.seconds
     while not stop.requested and time.monotonic() < deadline and sent["messages"] < args.limit:
         if args.mode == "flood" and fast:

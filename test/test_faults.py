@@ -23,7 +23,11 @@ PYTHON = VENV / "bin" / "python"
 
 
 def start_rogue(processes, *args):
-    return processes.start(PYTHON, ROGUE, *args, name="rogue")
+    """The rogue, once its endpoints exist: started under load, it could take longer to come up than a short
+    session takes to run, and then it sent nothing."""
+    rogue = processes.start(PYTHON, ROGUE, *args, name="rogue")
+    wait_for(lambda: "ready" in rogue.log_path.read_text().split(), 60, message="the rogue")
+    return rogue
 
 
 def rogue_sent(processes, rogue):
@@ -62,20 +66,17 @@ def assert_learner_equals_runner(log, config_path):
     assert [{k: s[k] for k in keys} for s in ends] == [{k: s[k] for k in keys} for s in runner.statuses]
 
 
-@pytest.mark.parametrize("fault", [("--next-state", "1000000"), ("--done",)], ids=["next_state_1000000", "done"])
-def test_a_bad_transition_for_the_current_step_is_refused_and_changes_nothing(tmp_path, ros_env, processes, fault):
-    rogue = start_rogue(processes, "transition", *fault)
-    log, summary = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
-    assert rogue_sent(processes, rogue) > 0
-    assert log["statuses"][-1]["rejected_transitions"] > 0
-    assert_learner_equals_runner(log, tmp_path / "session.yaml")
-
-
-def test_feedback_for_episode_1e9_or_a_past_step_is_refused_and_changes_nothing(tmp_path, ros_env, processes):
-    rogue = start_rogue(processes, "feedback", "--teacher", "biased_right")
+@pytest.mark.parametrize("rogue_args, refused", [
+    (("transition", "--next-state", "1000000"), "rejected_transitions"),
+    (("transition", "--done"), "rejected_transitions"),
+    (("feedback", "--teacher", "biased_right"), "rejected_feedback"),       # episode 10**9 and past steps
+], ids=["next_state_1000000", "done", "feedback_1e9_or_past"])
+def test_a_bad_message_for_the_current_step_is_refused_and_changes_nothing(tmp_path, ros_env, processes,
+                                                                           rogue_args, refused):
+    rogue = start_rogue(processes, *rogue_args)
     log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
     assert rogue_sent(processes, rogue) > 0
-    assert log["statuses"][-1]["rejected_feedback"] > 0
+    assert log["statuses"][-1][refused] > 0
     assert_learner_equals_runner(log, tmp_path / "session.yaml")
 
 

@@ -4,12 +4,13 @@ with the recorded timing scaled by --rate."""
 import hashlib
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 from conftest import wait_for
 from test_recover import MTAPS
 
 from mtaps_ros.bag import qos
-from mtaps_ros.bag.play import play_topics, schedule
+from mtaps_ros.bag.play import is_learner_output, play_topics, reply_steps, schedule
 from mtaps_ros.bag.reader import BagMessage, BagReader
 from mtaps_ros.bag.writer import BagWriter, TopicRecord
 
@@ -79,3 +80,13 @@ def test_play_keeps_recorded_qos_and_scales_time():
                      BagMessage("/b", 6 * 10**9, b"2"), BagMessage("/b", 8 * 10**9, b"4")]
     assert schedule(in_file_order, 4) == [(0.0, "/a", b"1"), (0.25, "/b", b"2"), (0.75, "/a", b"3"),
                                           (0.75, "/b", b"4")]
+
+
+def test_a_replay_following_the_learner_holds_each_reply_for_its_step():
+    def step(episode, number):
+        return SimpleNamespace(episode=episode, step=number)
+    in_file_order = [BagMessage("/mtaps/feedback", 3, step(0, 1)), BagMessage("/mtaps/transition", 2, step(0, 1)),
+                     BagMessage("/mtaps/env/state", 1, step(9, 9)), BagMessage("/mtaps/transition", 4, step(1, 0))]
+    assert reply_steps(in_file_order) == [(0, 1), (0, 1), (1, 0)]      # in play order; no EnvState
+    assert [is_learner_output(t) for t in ("/mtaps/action", "/mtaps/learner/status", "/mtaps/feedback")] == \
+        [True, True, False]

@@ -62,16 +62,15 @@ def test_a_fresh_learner_fed_a_recorded_session_reproduces_its_tables(processes,
     recorded = tmp_path / "recorded"
     record_session(processes, recorded)
     fresh = tmp_path / "fresh"
-    # Only the learner's status: a recorder subscribed to the played topics would let the player start before
-    # the fresh learner is discovered, and the learner would miss the first transitions (the old flake).
     recorder = processes.node("recorder", "--ros-args", "-p", f"output:={fresh}", "-p", "topic_prefix:=/mtaps/learner")
     wait_for(lambda: "recording /mtaps/learner/* into" in recorder.log_path.read_text(), 30, message="the recorder")
     learner = processes.node("learner_node", "--ros-args", "--params-file", CONFIG,
                              "-p", f"wait_for_teachers:=[{', '.join(TEACHERS)}]", "-p", "wait_for_subscribers:=1")
-    played = ["/mtaps/env/info", "/mtaps/env/state", "/mtaps/teacher_events", "/mtaps/transition", "/mtaps/feedback",
-              *(f"/mtaps/teachers/{t}/alive" for t in TEACHERS)]       # alive: the teachers' liveliness
-    player = processes.start(MTAPS, "play", recorded, "--topics", *played, "--wait", "20", name="play")
+    # Following the learner, each reply waits for the learner's Action: on recorded timing alone a learner
+    # slowed by a loaded machine got Feedback for steps it had not taken yet, refused it and went its own way.
+    player = processes.start(MTAPS, "play", recorded, "--follow-learner", "--wait", "20", name="play")
     assert player.wait(120) == 0, player.log_path.read_text()
+    assert "did not ask" not in player.log_path.read_text()
     want = [tables(m.message) for m in BagReader(recorded).messages([STATUS])]
 
     def fresh_statuses():

@@ -7,6 +7,14 @@ from mtaps_ros.bag.reader import BagReadError
 
 # Publisher depth when the recording says none (offers seen in the graph report depth 0).
 PLAY_DEPTH = 100
+# The replies to the learner's Action for their (episode, step), from the env and the teachers. A replay that
+# follows a live learner holds each until the learner has asked for its step, as the session did.
+REPLIES = ("/mtaps/transition", "/mtaps/feedback")
+
+
+def is_learner_output(topic):
+    """What the learner itself publishes: a replay fed to a live learner leaves these out."""
+    return topic == "/mtaps/action" or topic.startswith("/mtaps/learner/")
 
 
 @dataclass
@@ -39,3 +47,9 @@ def schedule(messages, rate):
     ordered = sorted(messages, key=lambda message: message.log_time_ns)
     first = ordered[0].log_time_ns if ordered else 0
     return [((message.log_time_ns - first) / 1e9 / rate, message.topic, message.message) for message in ordered]
+
+
+def reply_steps(messages):
+    """The (episode, step) of each reply among the decoded BagMessages, in the order `schedule` plays them."""
+    ordered = sorted(messages, key=lambda message: message.log_time_ns)
+    return [(message.message.episode, message.message.step) for message in ordered if message.topic in REPLIES]
