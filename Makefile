@@ -35,7 +35,7 @@ demo: setup
 
 test: setup
 	$(PY) -m mypy
-	$(PY) -m pytest test -q
+	$(PY) -m pytest test -q --durations=30
 
 bench: setup
 	$(PY) bench/rng.py

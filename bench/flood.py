@@ -1,10 +1,10 @@
 """A feedback flood against a live lockstep session (issue 7): 10 rogue ids at 100 Hz each plus one at full rate,
 for 20 s in the middle of a lockstep session taught by two oracles, its nodes started by hand (one process
-each). Prints the step rate before, during and after the flood and their ratios, the LOST events (a live
+each), or under `mtaps session` (--session). Prints the step rate before, during and after the flood and their ratios, the LOST events (a live
 teacher falsely lost), and the real teachers' feedback the learner applied against the headless runner's for
 the same config (a clean run: the session is deterministic, so they must be equal).
 
-    .venv/bin/python bench/flood.py [--seconds 20] [--episodes 3000]
+    .venv/bin/python bench/flood.py [--seconds 20] [--episodes 3000] [--session]
 
 Run it on a quiet machine: the rogue processes take CPU from the session (that is the point), and so does
 anything else running."""
@@ -67,6 +67,8 @@ def main():
     parser.add_argument("--seconds", type=float, default=20.0, help="how long the flood lasts (20)")
     parser.add_argument("--episodes", type=int, default=3000, help="the session's episodes (3000)")
     parser.add_argument("--lead", type=float, default=10.0, help="seconds from the start to the flood (10)")
+    parser.add_argument("--session", action="store_true",
+                        help="start the nodes with `mtaps session` (its observer too) instead of by hand")
     args = parser.parse_args()
     work = Path(tempfile.mkdtemp(prefix="mtaps-flood-"))
     config = work / "flood.yaml"
@@ -74,14 +76,23 @@ def main():
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", "191"),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_LOG_DIR=str(work / "ros_log"))
     observer = observe(env, work / "seen.json", 600)
-    ros_args = ["--ros-args", "--params-file", str(config)]
-    exe = VENV / "lib" / "mtaps_ros"
-    logs = {name: open(work / f"{name}.log", "w") for name in ("env_node", "biased_right", "biased_left", "learner")}
-    nodes = [subprocess.Popen([exe / "env_node", *ros_args], env=env, stdout=logs["env_node"], stderr=subprocess.STDOUT)]
-    nodes += [subprocess.Popen([exe / "oracle_teacher", *ros_args, "-r", f"__node:={t}"], env=env, stdout=logs[t],
-                               stderr=subprocess.STDOUT) for t in ("biased_right", "biased_left")]
-    nodes.append(subprocess.Popen([exe / "learner_node", *ros_args], env=env, stdout=logs["learner"],
-                                  stderr=subprocess.STDOUT))
+    if args.session:
+        started = "under mtaps session"
+        session_log = open(work / "session.log", "w")
+        nodes = [subprocess.Popen([VENV / "bin" / "mtaps", "session", config, "--timeout", "900", "--logs",
+                                   work], env=env, stdout=session_log, stderr=subprocess.STDOUT)]
+    else:
+        started = "nodes started by hand"
+        ros_args = ["--ros-args", "--params-file", str(config)]
+        exe = VENV / "lib" / "mtaps_ros"
+        logs = {name: open(work / f"{name}.log", "w") for name in ("env_node", "biased_right", "biased_left",
+                                                                  "learner_node")}
+        nodes = [subprocess.Popen([exe / "env_node", *ros_args], env=env, stdout=logs["env_node"],
+                                  stderr=subprocess.STDOUT)]
+        nodes += [subprocess.Popen([exe / "oracle_teacher", *ros_args, "-r", f"__node:={t}"], env=env,
+                                   stdout=logs[t], stderr=subprocess.STDOUT) for t in ("biased_right", "biased_left")]
+        nodes.append(subprocess.Popen([exe / "learner_node", *ros_args], env=env, stdout=logs["learner_node"],
+                                      stderr=subprocess.STDOUT))
     time.sleep(args.lead)
     flood_start = time.time()
     rogue = subprocess.run([VENV / "bin" / "python", ROOT / "test" / "rogue.py", "flood", "--ids", "10",
@@ -97,7 +108,7 @@ def main():
     during = rate(stamps, flood_start + 1.0, flood_end)
     after = rate(stamps, flood_end + 1.0, stamps[-1] + 1)
     sent = json.loads(rogue.stdout.strip().splitlines()[-1])["messages"]
-    print(f"nodes started by hand, exit codes {codes} (env, teachers, learner)")
+    print(f"{started}, exit codes {codes}")
     print(f"flood: {sent} Feedback messages from 11 rogue ids in {flood_end - flood_start:.1f} s "
           f"({sent / (flood_end - flood_start):.0f}/s)")
     print(f"steps/s before {before:.0f}, during {during:.0f} ({during / before:.2f}x), "
@@ -120,7 +131,7 @@ def main():
             return lambda *args: None
     run_condition(replace(loaded, conditions={"s": Condition("s", loaded.learner, loaded.session_teachers)}), "s",
                   trial_ids=(0,), observer=Counts())
-    learner_log = (work / "learner.log").read_text()
+    learner_log = (work / "learner_node.log").read_text()
     print("headless runner (a clean run), feedback positive/negative/abstain: "
           + ", ".join(f"{t} {'/'.join(map(str, c))}" for t, c in sorted(counts.items())))
     for line in learner_log.splitlines():

@@ -23,6 +23,7 @@ message's id (and its state and action) against the step they are at.
 - LearnerStatus: the learner's tables, once per episode and on every teacher event that took effect."""
 import re
 
+from mtaps_ros.core.auth import TEACHER_ID
 from mtaps_ros.core.learner import ARRIVE, LEAVE, LOST, NEVER
 
 __all__ = ["ARRIVE", "LEAVE", "LOST", "NEVER", "EVENT_CODES", "EVENT_NAMES", "NO_LEAVE", "leave_to_wire",
@@ -57,8 +58,8 @@ POSITIVE, NEGATIVE, ABSTAIN = 1, -1, 0
 FEEDBACK_NAMES = {POSITIVE: "positive", NEGATIVE: "negative", ABSTAIN: "abstain"}
 
 
-# A teacher id is a ROS name token: it names the teacher's node and its alive topic.
-TEACHER_ID = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+# A teacher id is a ROS name token (TEACHER_ID, core/auth.py: it names a key file too): it names the
+# teacher's node and its alive topic.
 TEACHER_ID_MAX = 64
 
 

@@ -16,11 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mtaps_ros.monitor import watch_paced
+from mtaps_ros.protocol import ARRIVE, EVENT_CODES, EVENT_NAMES, FEEDBACK_NAMES
 from mtaps_ros.nodes.runtime import StopRequest, shown
 
 EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
-EVENT_NAMES = {0: "ARRIVE", 1: "LEAVE", 2: "LOST"}
-FEEDBACK_NAMES = {1: "positive", -1: "negative", 0: "abstain"}
 STOP_TIMEOUT_S = 5.0
 # At the session's end the teachers leave on the env's FINISHED; only those still running after this are stopped.
 TEACHERS_LEAVE_S = 5.0
@@ -88,6 +87,14 @@ class SessionLog:
     statuses: list = field(default_factory=list)
     final_transition_stamp: float = None
     last_status_stamp: float = None
+    teachers: set = field(default_factory=set)      # the ids whose feedback the log keeps: the session's own
+    ignored_feedback: int = 0                       # and those that ARRIVEd; the rest is only counted
+
+    def keeps_feedback_of(self, teacher_id):
+        return teacher_id in self.teachers
+
+    def ignore_feedback(self, _teacher_id):
+        self.ignored_feedback += 1
 
     def add_transition(self, row, stamp):
         if any({k: t[k] for k in row} == row for t in self.transitions[-2:]):
@@ -154,6 +161,8 @@ class SessionLog:
         for teacher, counts in counts_by_teacher:
             lines.append(f"  {teacher:<{width}}  {counts['positive']:8d}  {counts['negative']:8d}  "
                          f"{counts['abstain']:7d}")
+        if self.ignored_feedback:
+            lines.append(f"  ({self.ignored_feedback} feedback messages from ids that never arrived: not counted)")
         if self.status and self.status["merged_teacher_ids"]:
             weights = ", ".join(f"{shown_id(t)} {w:+.3f}" for t, w in zip(self.status["merged_teacher_ids"],
                                                                 self.status["merged_weights"]))
@@ -163,7 +172,7 @@ class SessionLog:
     def to_json(self):
         return {"episodes": self.episodes, "rewards": self.rewards(), "transitions": self.transitions,
                 "feedback": self.feedback, "events": self.events, "statuses": self.statuses,
-                "feedback_counts": self.feedback_counts()}
+                "feedback_counts": self.feedback_counts(), "ignored_feedback": self.ignored_feedback}
 
 
 def message_dict(msg, fields):
@@ -181,20 +190,24 @@ def status_dict(msg):
 
 
 def make_observer(log, context=None):
-    """An rclpy node that fills `log` from the session's topics."""
+    """An rclpy node that fills `log` from the session's topics. Feedback from ids that never ARRIVEd is
+    counted unread (nodes/intake.py), so a flood of it costs the observer, and the session, little."""
     from rclpy.node import Node
-    from mtaps_interfaces.msg import Feedback, LearnerStatus, TeacherEvent, Transition
+    from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, Transition
     from mtaps_ros.nodes import qos
     from mtaps_ros.nodes.convert import stamp_seconds
+    from mtaps_ros.nodes.intake import FeedbackIntake
 
-    node = Node("mtaps_session", context=context)
+    node = Node("mtaps_session", context=context, start_parameter_services=False)   # fewer entities to wake
     qos.subscription(node, Transition, "transition", lambda m: log.add_transition(message_dict(
         m, ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated", "feedback_from")),
         stamp_seconds(m.header.stamp)))
-    qos.subscription(node, Feedback, "feedback", lambda m: log.feedback.append(message_dict(
-        m, ("teacher_id", "episode", "step", "state", "action", "value"))))
+    node.feedback_intake = FeedbackIntake(node, log.keeps_feedback_of, lambda m: log.feedback.append(message_dict(
+        m, ("teacher_id", "episode", "step", "state", "action", "value"))), log.ignore_feedback)
 
     def on_event(msg):
+        if msg.kind == EVENT_CODES[ARRIVE]:
+            log.teachers.add(msg.teacher_id)
         row = message_dict(msg, ("teacher_id", "episode", "leave_episode", "description"))
         log.events.append(dict(row, kind=EVENT_NAMES.get(msg.kind, str(msg.kind)),
                                stamp=stamp_seconds(msg.header.stamp)))
@@ -436,7 +449,7 @@ def run(args):
     except ConfigError as error:
         print(f"mtaps session: {shown(error)}", file=sys.stderr)
         return 2
-    log = SessionLog(config.episodes)
+    log = SessionLog(config.episodes, teachers=set(config.session_teachers))
     log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     children = Children(log_dir)
