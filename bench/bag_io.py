@@ -19,7 +19,6 @@
 Usage: .venv/bin/python bench/bag_io.py [--parts recording crash scoring] [--messages N] [--rates R ...]
        [--kills K] [--crash-rate R] [--flush-period P] [--long-episodes E] [--domain ID]"""
 import argparse
-import fcntl
 import os
 import random
 import signal
@@ -30,6 +29,8 @@ import time
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
+
+from mtaps_ros import domains
 
 ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(sys.prefix)
@@ -44,19 +45,10 @@ def cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS
 
 
-def hold_domain(domain):
-    """Take the ROS_DOMAIN_ID lock the test fixtures take (test/conftest.py), so that no test's nodes share
-    the domain with this run (their messages would be recorded, and counted, too). Waits while it is busy."""
-    lock = open(f"/tmp/mtaps-test-domain-{domain}.lock", "w")
-    fcntl.flock(lock, fcntl.LOCK_EX)
-    return lock
-
-
 def ros_env(domain, log_dir):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=str(log_dir), AMENT_PREFIX_PATH=str(VENV), PYTHONPATH=str(ROOT))
-    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
-    return env
+    from mtaps_ros.wheels import child_environment
+    return child_environment(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                             ROS_LOG_DIR=str(log_dir), PYTHONPATH=str(ROOT))
 
 
 def record_live(work, messages, rate, domain):
@@ -270,7 +262,7 @@ def main():
     parser.add_argument("--parts", nargs="+", choices=PARTS, default=PARTS, help="what to measure (default: all)")
     parser.add_argument("--domain", type=int, default=87, help="ROS_DOMAIN_ID of the live runs (default 87)")
     args = parser.parse_args()
-    with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp, hold_domain(args.domain):
+    with tempfile.TemporaryDirectory(prefix="bench_bag_io_") as tmp, domains.hold(args.domain):
         if "recording" in args.parts:
             bench_recording(Path(tmp), args.messages, args.rates, args.domain)
         if "crash" in args.parts:

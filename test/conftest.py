@@ -1,8 +1,6 @@
 """Shared fixtures: every test that starts ROS processes gets its own DDS domain, localhost-only discovery,
 a temporary ROS_LOG_DIR, and processes that are cleaned up by pid, with the Fast DDS shm files they left."""
-import fcntl
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -10,6 +8,9 @@ import time
 from pathlib import Path
 
 import pytest
+
+from mtaps_ros import domains
+from mtaps_ros.wheels import child_environment
 
 ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(sys.prefix)
@@ -19,24 +20,14 @@ EXE_DIR = VENV / "lib" / "mtaps_ros"
 @pytest.fixture
 def ros_env(tmp_path):
     """An environment for child processes, with a ROS_DOMAIN_ID held by a lock file for this test alone."""
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain in ids:
-        lock = open(f"/tmp/mtaps-test-domain-{domain}.lock", "w")
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            lock.close()
-            continue
-        break
-    else:
+    held = domains.hold_any()
+    if held is None:
         pytest.fail("no free ROS_DOMAIN_ID")
+    domain, lock = held
     log_dir = tmp_path / "ros_log"
     log_dir.mkdir()
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=str(log_dir), AMENT_PREFIX_PATH=str(VENV), PYTHONUNBUFFERED="1")
-    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
-    yield env
+    yield child_environment(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                            ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
     lock.close()
 
 
