@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mtaps_ros.monitor import watch_paced
-from mtaps_ros.protocol import ARRIVE, EVENT_CODES, EVENT_NAMES, FEEDBACK_NAMES
+from mtaps_ros.protocol import FEEDBACK_NAMES
 from mtaps_ros.nodes.runtime import StopRequest, shown
 
 EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
@@ -24,6 +24,8 @@ STOP_TIMEOUT_S = 5.0
 # At the session's end the teachers leave on the env's FINISHED; only those still running after this are stopped.
 TEACHERS_LEAVE_S = 5.0
 DISCOVERY_TIMEOUT_S = 20.0
+# The session loop's rest after each wake-up (spin_until): the observer then takes what queued meanwhile at once.
+OBSERVER_REST_S = 0.02
 ID_SHOWN = 40       # characters of a teacher id (which comes from a message) in the summary
 
 
@@ -173,48 +175,6 @@ class SessionLog:
         return {"episodes": self.episodes, "rewards": self.rewards(), "transitions": self.transitions,
                 "feedback": self.feedback, "events": self.events, "statuses": self.statuses,
                 "feedback_counts": self.feedback_counts(), "ignored_feedback": self.ignored_feedback}
-
-
-def message_dict(msg, fields):
-    return {name: (list(getattr(msg, name)) if isinstance(getattr(msg, name), (list, tuple)) or
-                   hasattr(getattr(msg, name), "tolist") else getattr(msg, name)) for name in fields}
-
-
-def status_dict(msg):
-    row = message_dict(msg, ("episode", "num_states", "num_actions", "global_q", "global_f",
-                             "merged_teacher_ids", "merged_weights", "rejected_feedback",
-                             "rejected_transitions", "rejected_events"))
-    row["teachers"] = [{"teacher_id": t.teacher_id, "q": list(t.q), "f": list(t.f),
-                        "feedback_count": t.feedback_count} for t in msg.teachers]
-    return row
-
-
-def make_observer(log, context=None):
-    """An rclpy node that fills `log` from the session's topics. Feedback from ids that never ARRIVEd is
-    counted unread (nodes/intake.py), so a flood of it costs the observer, and the session, little."""
-    from rclpy.node import Node
-    from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, Transition
-    from mtaps_ros.nodes import qos
-    from mtaps_ros.nodes.convert import stamp_seconds
-    from mtaps_ros.nodes.intake import FeedbackIntake
-
-    node = Node("mtaps_session", context=context, start_parameter_services=False)   # fewer entities to wake
-    qos.subscription(node, Transition, "transition", lambda m: log.add_transition(message_dict(
-        m, ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated", "feedback_from")),
-        stamp_seconds(m.header.stamp)))
-    node.feedback_intake = FeedbackIntake(node, log.keeps_feedback_of, lambda m: log.feedback.append(message_dict(
-        m, ("teacher_id", "episode", "step", "state", "action", "value"))), log.ignore_feedback)
-
-    def on_event(msg):
-        if msg.kind == EVENT_CODES[ARRIVE]:
-            log.teachers.add(msg.teacher_id)
-        row = message_dict(msg, ("teacher_id", "episode", "leave_episode", "description"))
-        log.events.append(dict(row, kind=EVENT_NAMES.get(msg.kind, str(msg.kind)),
-                               stamp=stamp_seconds(msg.header.stamp)))
-    qos.subscription(node, TeacherEvent, "teacher_events", on_event)
-    qos.subscription(node, LearnerStatus, "status",
-                     lambda m: log.add_status(status_dict(m), stamp_seconds(m.header.stamp)))
-    return node
 
 
 class Children:
@@ -426,15 +386,19 @@ class Interrupted(Exception):
     """The session got SIGINT or SIGTERM; raised from the spin loop, never from the signal handler."""
 
 
-def spin_until(executor, predicate, timeout, stop=None):
+def spin_until(executor, observer, predicate, timeout, stop=None):
     """Spin until `predicate()` holds or `timeout` passes; Interrupted once `stop` (a StopRequest) is set.
     The signal only sets a flag: an exception raised inside a handler can land in rclpy's C++ while it
-    takes a message and surface as a pybind11 error instead of stopping the session."""
+    takes a message and surface as a pybind11 error instead of stopping the session. After each wake-up the
+    observer takes what else is queued, and the loop rests OBSERVER_REST_S: the session needs its log
+    within a fraction of a second, not each message at once, and every wake-up takes CPU from the nodes."""
     deadline = time.monotonic() + timeout
     while not predicate() and time.monotonic() < deadline:
         if stop is not None and stop.requested:
             raise Interrupted
         executor.spin_once(timeout_sec=0.05)
+        observer.drain()
+        time.sleep(OBSERVER_REST_S)
     return predicate()
 
 
@@ -457,7 +421,8 @@ def run(args):
     # session still stops its nodes by pid; SIGINT counts also when the session was started with it ignored.
     stop = StopRequest()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    observer = make_observer(log)
+    from mtaps_ros.nodes.observer import SessionObserver
+    observer = SessionObserver(log)
     executor = SingleThreadedExecutor()
     executor.add_node(observer)
     watch_paced(executor, config)       # the experimenter's view while a paced session runs (mtaps_ros/monitor.py)
@@ -467,22 +432,25 @@ def run(args):
         config_path = Path(args.config).resolve()
         for name, argv in node_commands(config_path, config, args.record):
             if name == "learner_node" and not spin_until(
-                    executor, lambda: discovered(observer, config) or children.failed(), DISCOVERY_TIMEOUT_S, stop):
+                    executor, observer, lambda: discovered(observer, config) or children.failed(),
+                    DISCOVERY_TIMEOUT_S, stop):
                 problem = start_problem(children, f"the env and teacher nodes were not discovered within "
                                                   f"{DISCOVERY_TIMEOUT_S:.0f} s")
                 break
             children.start(name, argv)
             if name == "recorder" and not spin_until(
-                    executor, lambda: observer.count_subscribers("/mtaps/transition") >= 2 or children.failed(),
+                    executor, observer,
+                    lambda: observer.count_subscribers("/mtaps/transition") >= 2 or children.failed(),
                     DISCOVERY_TIMEOUT_S, stop):
                 problem = start_problem(children, f"the recorder did not subscribe within {DISCOVERY_TIMEOUT_S:.0f} s")
                 break
         if problem is None:
             supervisor = Supervisor(children, log, config_path, config, args.record, leave_sender(observer))
-            spin_until(executor, lambda: log.complete or supervisor.must_stop(), args.timeout, stop)
+            spin_until(executor, observer, lambda: log.complete or supervisor.must_stop(), args.timeout, stop)
             finished = log.complete or supervisor.learner_finished
             if finished:        # the env's FINISHED reaches the teachers: each says LEAVE and exits by itself
-                spin_until(executor, lambda: not any(map(children.running, teacher_names(children.procs))),
+                spin_until(executor, observer,
+                           lambda: not any(map(children.running, teacher_names(children.procs))),
                            TEACHERS_LEAVE_S, stop)
             if supervisor.problem:
                 problem = supervisor.problem
@@ -493,7 +461,7 @@ def run(args):
         problem, seconds = "interrupted", time.monotonic() - started
     finally:
         children.stop_all()
-        spin_until(executor, lambda: False, 0.2)        # the teachers' LEAVE and last status
+        spin_until(executor, observer, lambda: False, 0.2)        # the teachers' LEAVE and last status
         observer.destroy_node()
         rclpy.try_shutdown()
         if supervisor is not None:

@@ -68,17 +68,19 @@ def main(out):
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_ros.nodes.runtime import StopRequest
-    from mtaps_ros.session import SessionLog, make_observer
+    from mtaps_ros.nodes.observer import SessionObserver
+    from mtaps_ros.session import SessionLog
 
     rclpy.init()
     stop = StopRequest()
     log = SessionLog(episodes=10 ** 6)
-    node = make_observer(log)
+    node = SessionObserver(log)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     written, next_write = None, 0.0
     while not stop.requested:
         executor.spin_once(timeout_sec=WRITE_PERIOD_S)
+        node.drain()
         if time.monotonic() >= next_write:
             matched = {sub.topic_name: sub.get_publisher_count() for sub in node.subscriptions}
             text = json.dumps({"transitions": log.transitions, "feedback": log.feedback, "events": log.events,

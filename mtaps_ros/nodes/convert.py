@@ -28,3 +28,19 @@ def teacher_event(teacher_id, kind, episode, stamp, leave_episode=0, description
 
 def stamp_seconds(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def message_dict(msg, fields):
+    """The `fields` of a message as plain values (arrays as lists), for logs and JSON."""
+    return {name: (list(getattr(msg, name)) if isinstance(getattr(msg, name), (list, tuple)) or
+                   hasattr(getattr(msg, name), "tolist") else getattr(msg, name)) for name in fields}
+
+
+def status_dict(msg):
+    """A LearnerStatus as the plain dict status_message() was made from."""
+    row = message_dict(msg, ("episode", "num_states", "num_actions", "global_q", "global_f",
+                             "merged_teacher_ids", "merged_weights", "rejected_feedback",
+                             "rejected_transitions", "rejected_events"))
+    row["teachers"] = [{"teacher_id": t.teacher_id, "q": list(t.q), "f": list(t.f),
+                        "feedback_count": t.feedback_count} for t in msg.teachers]
+    return row

@@ -30,6 +30,15 @@ def cdr_teacher_id(raw):
         return None
 
 
+def take_all(subscription, raw=False):
+    """Every message already queued on `subscription`, taken past the executor (one wake-up for a burst):
+    rclpy's private Subscription.handle.take_message, used only here (test/test_intake.py checks it)."""
+    handle = subscription.handle
+    with handle:            # holds the handle alive while taking; its __enter__ returns nothing
+        while (taken := handle.take_message(subscription.msg_type, raw)) is not None:
+            yield taken[0]
+
+
 class FeedbackIntake:
     """Calls `handle(msg)` with each Feedback whose teacher id passes `wanted(id)`, in arrival order; the rest
     go to `unwanted(teacher_id)` undecoded."""
@@ -49,10 +58,8 @@ class FeedbackIntake:
         """Handle every message already queued. The learner calls it before it applies a LEAVE or a LOST: the
         executor serves the events subscription before this one, so without it a teacher's last feedback,
         delivered before its LEAVE, could be handled after the merge and lost."""
-        handle = self.subscription.handle
-        with handle:
-            while (taken := handle.take_message(Feedback, True)) is not None:
-                self.take(taken[0])
+        for raw in take_all(self.subscription, raw=True):
+            self.take(raw)
 
     def take(self, raw):
         teacher_id = cdr_teacher_id(raw)
