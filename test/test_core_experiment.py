@@ -14,7 +14,8 @@ import yaml
 
 from mtaps_ros.cli import experiment as experiment_cli
 from mtaps_ros.core.config import config_dir, load_config
-from mtaps_ros.core.experiment import run_condition, switch_dip
+from mtaps_ros.core.experiment import run_condition
+from mtaps_ros.core.metrics import switch_dip
 
 EXPERIMENTS = config_dir() / "experiments"
 SMOKE = EXPERIMENTS / "smoke.yaml"

@@ -14,7 +14,7 @@ from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.bag.score import score_bags
 from mtaps_ros.bag.session import BagError
 from mtaps_ros.bag.writer import BagWriter
-from mtaps_ros.core.experiment import dip_window, switch_dip, switch_episode
+from mtaps_ros.core.metrics import dip_window, switch_dip, switch_episode
 from mtaps_ros.core.learner import experienced_values, experienced_weight
 
 

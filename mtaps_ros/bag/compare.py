@@ -72,7 +72,8 @@ def compare_panel(lines, recorded=None):
     every bag of the panel has; `recorded` is the (switch, window) of the run, when it is known."""
     from mtaps_ros.bag.score import score_session
     from mtaps_ros.bag.session import load_session
-    from mtaps_ros.core.experiment import ConditionResult, dip_window, summarize
+    from mtaps_ros.core.experiment import ConditionResult
+    from mtaps_ros.core.metrics import dip_window, summarize
 
     scores = {name: [score_session(load_session(bag)) for bag in bags] for name, bags in lines.items()}
     every = [score for line in scores.values() for score in line]
@@ -109,7 +110,7 @@ def write_figure(path, panels):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mtaps_ros.core.experiment import CONDITION_ORDER
+    from mtaps_ros.core.reports import CONDITION_ORDER
 
     def order(name):
         return CONDITION_ORDER.index(name) if name in CONDITION_ORDER else len(CONDITION_ORDER)

@@ -69,8 +69,8 @@ def switch_episodes(events):
 
 
 def switch_dips(rewards, switches):
-    """The dip at each switch, with the runner's definition (core.experiment.switch_dip and dip_window)."""
-    from mtaps_ros.core.experiment import dip_window, switch_dip
+    """The dip at each switch, with the runner's definition (core.metrics.switch_dip and dip_window)."""
+    from mtaps_ros.core.metrics import dip_window, switch_dip
 
     window = dip_window(len(rewards))
     return [{"episode": int(switch), "window": window,

@@ -42,7 +42,7 @@ def _run_one(job):
 
 def run(args):
     from mtaps_ros.core.config import ConfigError, load_config
-    from mtaps_ros.core.experiment import panel_title, summary_document, write_curves, write_figure, write_summary
+    from mtaps_ros.core.reports import panel_title, summary_document, write_curves, write_figure, write_summary
     from mtaps_ros.core.gridworld import MapError
 
     try:

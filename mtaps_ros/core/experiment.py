@@ -1,24 +1,27 @@
-"""The headless runner of Figure 2: every condition over N trials at once (one batched Learner), the
-teacher schedule from the config, summary statistics, curves and the figure.
+"""The headless runner of Figure 2: every condition over N trials at once (one batched Learner) with the
+teacher schedule from the config. Statistics are core.metrics', the files core.reports'.
 
-The live learner is a batch of one of the same Learner, and both draw from core.rng's stateless blocks,
-so trial k of a batch equals a run of trial k alone, step for step."""
-import csv
-import json
-from dataclasses import asdict, dataclass
+The live learner is a batch of one of the same Learner, env_node steps with the same core.gridworld.env_step
+and the oracles answer with the same core.teachers.answer, and all draw from core.rng's stateless blocks, so
+trial k of a batch equals a run of trial k alone, and a lockstep live session, step for step."""
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from mtaps_ros.core.config import scaled_schedule
-from mtaps_ros.core.gridworld import q_difference, true_q
-from mtaps_ros.core.learner import ARRIVE, LEARNER_STREAM, LEAVE, Learner
+from mtaps_ros.core.config import Condition, Config, scaled_schedule
+from mtaps_ros.core.gridworld import BatchedGrid, GridMap, env_step, q_difference, true_q
+from mtaps_ros.core.learner import ARRIVE, LEARNER_STREAM, LEAVE, Learner, LearnerParams
 from mtaps_ros.core.policy import exploration, greedy_pick
 from mtaps_ros.core.rng import UniformStreams
-from mtaps_ros.core.teachers import TeacherModel
+from mtaps_ros.core.teachers import TeacherModel, answer
 
-CONDITION_ORDER = ("dm_taps", "single", "naive")
 DRAW_STEPS = 8
 Q_DIFF_EPISODES = 20  # episodes' acting Q kept to measure at once (q_difference of a table is batch-independent)
+
+Schedule = list[tuple[str, int, int]]   # (teacher_id, join_episode, leave_episode)
+TeacherDraw = tuple[str, np.ndarray, np.ndarray, np.ndarray]   # (teacher_id, plus, minus, u_sign)
 
 
 @dataclass
@@ -31,103 +34,129 @@ class ConditionResult:
     steps: np.ndarray  # (trials, episodes) int
 
 
-def teacher_schedule(config, condition, episodes):
+@dataclass
+class BatchRun:
+    """One condition's batch, set up once: the learner, the grid and teacher tables tiled over the trials
+    (indexed by the learner's flat cells and entries, one take per lookup) and the random streams."""
+    trial_ids: tuple
+    grid: GridMap
+    env: BatchedGrid
+    learner: Learner
+    params: LearnerParams
+    models: dict[str, TeacherModel]
+    positive_of: dict[str, np.ndarray]    # teacher id -> P(positive | cell, action), flat
+    bootstrap_of: np.ndarray              # gamma * (1 - done) of each cell
+    streams: UniformStreams
+    max_moves: int
+
+
+def teacher_schedule(config: Config, condition: Condition, episodes: int) -> Schedule:
     """[(teacher_id, join_episode, leave_episode)] of a condition, scaled to `episodes`."""
     return [(teacher_id, *scaled_schedule(config.teachers[teacher_id], episodes, config.episodes))
             for teacher_id in condition.teachers]
 
 
-def switch_episode(config, episodes):
-    """The episode at which the teachers switch: the earliest join after episode 0 of any condition."""
-    joins = [join for condition in config.conditions.values()
-             for _, join, _ in teacher_schedule(config, condition, episodes) if join > 0]
-    return min(joins) if joins else episodes // 2
+def batch_run(config: Config, condition: Condition, trial_ids: tuple, seed: int) -> BatchRun:
+    """The batch of `condition` over `trial_ids`, before its first episode."""
+    grid, gamma, max_moves = config.load_grid(), config.shared.gamma, config.shared.max_moves
+    env = BatchedGrid(grid, len(trial_ids))
+    models = {teacher_id: TeacherModel(config.teachers[teacher_id], grid, gamma) for teacher_id in condition.teachers}
+    return BatchRun(
+        trial_ids, grid, env, Learner(grid.num_states, grid.num_actions, condition.learner, batch=len(trial_ids)),
+        condition.learner, models, {teacher_id: env.tiled(model.positive_probability) for teacher_id, model in models.items()},
+        env.tiled(gamma * ~grid.terminal),
+        UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2)), max_moves)
 
 
-def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=None, observer=None,
-                  progress=None):
+def run_condition(config: Config, condition_name: str, trial_ids: Iterable[int] | None = None,
+                  episodes: int | None = None, seed: int | None = None, observer: Any = None,
+                  progress: Any = None) -> ConditionResult:
     """Run one condition over `trial_ids` (default: range(config.trials)) as one batch.
 
     `observer` gets the calls of docs/DESIGN.md (env_info, teacher_event, action, feedback, transition,
     learner_status) with each call's trial id; `progress` is an optional tqdm bar advanced per episode."""
     trial_ids = tuple(range(config.trials) if trial_ids is None else trial_ids)
     episodes = config.episodes if episodes is None else episodes
-    seed = config.shared.seed if seed is None else seed
     condition = config.conditions[condition_name]
-    grid, gamma, max_moves = config.load_grid(), config.shared.gamma, config.shared.max_moves
-    q_star = true_q(grid, gamma)
-    batch = len(trial_ids)
-    learner = Learner(grid.num_states, grid.num_actions, condition.learner, batch=batch)
-    models = {teacher_id: TeacherModel(config.teachers[teacher_id], grid, gamma) for teacher_id in condition.teachers}
+    run = batch_run(config, condition, trial_ids, config.shared.seed if seed is None else seed)
     schedule = teacher_schedule(config, condition, episodes)
     for teacher_id, join, leave in schedule:
-        learner.arrive(teacher_id, join, leave)
+        run.learner.arrive(teacher_id, join, leave)
+    q_star = true_q(run.grid, config.shared.gamma)
     if observer is not None:
         for trial in trial_ids:
-            observer.env_info(trial, grid, gamma, q_star)
-    rewards = np.zeros((batch, episodes))
-    q_diff = np.zeros((batch, episodes))
-    steps = np.zeros((batch, episodes), dtype=np.int64)
-    # The loop works on the learner's flat indices: cell b * S + s, entry (b * S + s) * A + a. The grid's
-    # and teachers' tables are tiled over the batch to be indexed the same way, one take per lookup.
-    num_actions, params = grid.num_actions, condition.learner
-    cell_offsets = np.arange(batch) * grid.num_states
-    next_cell_of = np.add.outer(cell_offsets, grid.next_state.ravel()).ravel()
-    reward_of = np.tile(grid.reward.ravel(), batch)
-    bootstrap_of, continues_of = np.tile(gamma * ~grid.terminal, batch), np.tile(~grid.terminal, batch)
-    positive_of = {teacher_id: np.tile(model.positive_probability.ravel(), batch)
-                   for teacher_id, model in models.items()}
-    start_cells = cell_offsets + grid.start
-    q_history = np.empty((min(episodes, Q_DIFF_EPISODES), batch, grid.num_states, num_actions))
-    streams = UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2))
+            observer.env_info(trial, run.grid, config.shared.gamma, q_star)
+    result = ConditionResult(condition_name, trial_ids, np.zeros((len(trial_ids), episodes)),
+                             np.zeros((len(trial_ids), episodes)), np.zeros((len(trial_ids), episodes), dtype=np.int64))
+    q_history = QDifferences(result.q_diff, q_star, run.grid)
     for episode in range(episodes):
-        learner.begin_episode(episode)
+        run.learner.begin_episode(episode)
         if observer is not None:
-            report_teacher_events(observer, trial_ids, schedule, models, episode)
-        present = learner.present_teachers()
-        cells = start_cells
-        active = np.ones(batch, dtype=bool)
-        episode_rewards = np.zeros(batch)
-        episode_steps = np.zeros(batch, dtype=np.int64)
-        draws = step_draws(streams, models, present, episode, max_moves, params.theta, num_actions)
-        for step, (explores, random_actions, u_pick, teacher_draws) in zip(range(max_moves), draws):
-            actions = np.where(explores, random_actions, greedy_pick(learner.policy_at(cells), u_pick))
-            entries = cells * num_actions + actions
-            feedback = {}
-            for teacher_id, plus, minus, u_sign in teacher_draws:
-                values = np.where(u_sign < positive_of[teacher_id].take(entries), plus, minus)
-                values *= active
-                learner.apply_feedback_at(teacher_id, entries, values)
-                feedback[teacher_id] = values
-            next_cells = next_cell_of.take(entries)
-            step_rewards = reward_of.take(entries)
-            learner.apply_transition_at(entries, step_rewards, bootstrap_of.take(next_cells), next_cells,
-                                        params.learning_rate * active)
-            np.add(episode_rewards, step_rewards, out=episode_rewards, where=active)
-            episode_steps += active
-            if observer is not None:
-                states, next_states = cells - cell_offsets, next_cells - cell_offsets
-                report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback,
-                            step_rewards, next_states, grid.terminal.take(next_states), step == max_moves - 1)
-            active &= continues_of.take(next_cells)
-            cells = np.where(active, next_cells, cells)
-            if not active.any():
-                break
-        rewards[:, episode] = episode_rewards
-        steps[:, episode] = episode_steps
-        q_history[episode % len(q_history)] = learner.acting_q()
-        if episode % len(q_history) == len(q_history) - 1 or episode == episodes - 1:
-            first = episode - episode % len(q_history)
-            q_diff[:, first:episode + 1] = q_difference(q_history[:episode + 1 - first], q_star, grid).T
+            report_teacher_events(observer, trial_ids, schedule, run.models, episode)
+        result.rewards[:, episode], result.steps[:, episode] = run_episode(run, episode, observer)
+        q_history.add(episode, run.learner.acting_q())
         if observer is not None:
             for row, trial in enumerate(trial_ids):
-                observer.learner_status(trial, episode, learner.status(row))
+                observer.learner_status(trial, episode, run.learner.status(row))
         if progress is not None:
             progress.update(1)
-    return ConditionResult(condition_name, trial_ids, rewards, q_diff, steps)
+    return result
 
 
-def step_draws(streams, models, present, episode, max_moves, theta, num_actions):
+def run_episode(run: BatchRun, episode: int, observer: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """One episode of every trial of the batch, the runner's inner loop: act, the present teachers answer,
+    the env steps, the learner learns; trials that ended are masked. Returns each trial's reward and moves."""
+    learner, num_actions = run.learner, run.env.num_actions
+    present = learner.present_teachers()
+    batch = len(run.trial_ids)
+    cells = run.env.start_cells
+    active = np.ones(batch, dtype=bool)
+    rewards = np.zeros(batch)
+    steps = np.zeros(batch, dtype=np.int64)
+    draws = step_draws(run.streams, run.models, present, episode, run.max_moves, run.params.theta, num_actions)
+    for step, (explores, random_actions, u_pick, teacher_draws) in zip(range(run.max_moves), draws):
+        actions = np.where(explores, random_actions, greedy_pick(learner.policy_at(cells), u_pick))
+        moved = env_step(run.env, cells, actions, step, run.max_moves)
+        feedback = {}
+        for teacher_id, plus, minus, u_sign in teacher_draws:
+            values = answer(plus, minus, u_sign, run.positive_of[teacher_id].take(moved.entries))
+            values *= active
+            learner.apply_feedback_at(teacher_id, moved.entries, values)
+            feedback[teacher_id] = values
+        learner.apply_transition_at(moved.entries, moved.rewards, run.bootstrap_of.take(moved.next_cells),
+                                    moved.next_cells, run.params.learning_rate * active)
+        np.add(rewards, moved.rewards, out=rewards, where=active)
+        steps += active
+        if observer is not None:
+            report_step(observer, run.trial_ids, episode, step, present, active, run.env.states(cells), actions,
+                        feedback, moved.rewards, run.env.states(moved.next_cells), moved.done, moved.truncated)
+        active &= ~moved.done
+        cells = np.where(active, moved.next_cells, cells)
+        if not active.any():
+            break
+    return rewards, steps
+
+
+class QDifferences:
+    """Fills a (trials, episodes) Q-difference array from each episode's acting Q, measured Q_DIFF_EPISODES
+    episodes at a time (one call instead of one an episode)."""
+
+    def __init__(self, q_diff: np.ndarray, q_star: np.ndarray, grid: GridMap):
+        self.q_diff, self.q_star, self.grid = q_diff, q_star, grid
+        episodes = q_diff.shape[1]
+        self.history = np.empty((min(episodes, Q_DIFF_EPISODES), q_diff.shape[0], *q_star.shape))
+
+    def add(self, episode: int, acting_q: np.ndarray) -> None:
+        size = len(self.history)
+        self.history[episode % size] = acting_q
+        if episode % size == size - 1 or episode == self.q_diff.shape[1] - 1:
+            first = episode - episode % size
+            self.q_diff[:, first:episode + 1] = q_difference(self.history[:episode + 1 - first], self.q_star, self.grid).T
+
+
+def step_draws(streams: UniformStreams, models: dict[str, TeacherModel], present: Sequence[str], episode: int,
+               max_moves: int, theta: float, num_actions: int
+               ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray, list[TeacherDraw]]]:
     """Per step of `episode`: (explores, uniform action, u_pick, [(teacher_id, +1 where feedback is given else
     0, its negative, u_sign)] of the present teachers), all (B,). Drawn DRAW_STEPS steps at a time: most
     episodes end long before max_moves, and drawing every step was a tenth of the runner's time."""
@@ -147,12 +176,13 @@ def step_draws(streams, models, present, episode, max_moves, theta, num_actions)
                    [(teacher_id, plus[row], minus[row], signs[row]) for teacher_id, plus, minus, signs in teachers])
 
 
-def by_step(uniforms):
+def by_step(uniforms: np.ndarray) -> np.ndarray:
     """Streams' (B, steps, 2) blocks as each stream's two (steps, B) planes, contiguous per step."""
     return np.ascontiguousarray(uniforms.transpose(0, 3, 2, 1))
 
 
-def report_teacher_events(observer, trial_ids, schedule, models, episode):
+def report_teacher_events(observer: Any, trial_ids: Sequence[int], schedule: Schedule,
+                          models: dict[str, TeacherModel], episode: int) -> None:
     """The TeacherEvents that take effect at the start of `episode`, for every trial."""
     for teacher_id, join, leave in schedule:
         for trial in trial_ids:
@@ -162,8 +192,9 @@ def report_teacher_events(observer, trial_ids, schedule, models, episode):
                 observer.teacher_event(trial, teacher_id, LEAVE, leave, 0, "")
 
 
-def report_step(observer, trial_ids, episode, step, present, active, states, actions, feedback, rewards,
-                next_states, done, last_step):
+def report_step(observer: Any, trial_ids: Sequence[int], episode: int, step: int, present: Sequence[str],
+                active: np.ndarray, states: np.ndarray, actions: np.ndarray, feedback: dict[str, np.ndarray],
+                rewards: np.ndarray, next_states: np.ndarray, done: np.ndarray, truncated: np.ndarray) -> None:
     """One step's Action, Feedback (ABSTAIN included) and Transition for the trials still running."""
     for row in np.flatnonzero(active):
         trial, state, action = trial_ids[row], int(states[row]), int(actions[row])
@@ -171,97 +202,4 @@ def report_step(observer, trial_ids, episode, step, present, active, states, act
         for teacher_id, values in feedback.items():
             observer.feedback(trial, teacher_id, episode, step, state, action, int(values[row]))
         observer.transition(trial, episode, step, state, action, float(rewards[row]), int(next_states[row]),
-                            bool(done[row]), bool(last_step and not done[row]), list(present))
-
-
-def switch_dip(rewards, switch, window):
-    """Per trial: mean reward over the `window` episodes before `switch` minus the mean over the `window`
-    episodes from `switch` on. Positive means reward dropped when the teachers switched."""
-    window = max(1, min(window, switch, rewards.shape[1] - switch))
-    return rewards[:, switch - window:switch].mean(axis=1) - rewards[:, switch:switch + window].mean(axis=1)
-
-
-def summarize(result, switch, window):
-    """The summary.json entry of one condition (std over trials; sem = std / sqrt(trials))."""
-    cumulative = result.rewards.sum(axis=1)
-    final = result.q_diff[:, -1]
-    dip = switch_dip(result.rewards, switch, window)
-    sem = 1.0 / np.sqrt(len(result.trial_ids))
-    return {
-        "final_q_diff_mean": float(final.mean()), "final_q_diff_std": float(final.std()),
-        "final_q_diff_sem": float(final.std() * sem),
-        "cumulative_reward_mean": float(cumulative.mean()), "cumulative_reward_std": float(cumulative.std()),
-        "cumulative_reward_sem": float(cumulative.std() * sem),
-        "switch_dip_mean": float(dip.mean()), "switch_dip_std": float(dip.std()),
-        "switch_dip_sem": float(dip.std() * sem),
-    }
-
-
-def dip_window(episodes):
-    """Episodes on each side of the switch that switch_dip compares: a tenth of the run, at least one."""
-    return max(1, episodes // 10)
-
-
-def summary_document(config, results, episodes, seed):
-    """summary.json: per condition statistics and the config they came from."""
-    switch = switch_episode(config, episodes)
-    window = dip_window(episodes)
-    return {
-        "conditions": {result.name: summarize(result, switch, window) for result in results},
-        "config": {
-            "source": config.source, "map": config.shared.map, "gamma": config.shared.gamma,
-            "max_moves": config.shared.max_moves, "move_cost_on_terminal": config.move_cost_on_terminal,
-            "seed": seed, "trials": len(results[0].trial_ids),
-            "episodes": episodes, "switch_episode": switch, "switch_window": window,
-            "conditions": {name: {"teachers": list(c.teachers), **asdict(c.learner)}
-                           for name, c in config.conditions.items()},
-            "teachers": {tid: {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(t).items()}
-                         for tid, t in config.teachers.items()},
-        },
-    }
-
-
-def write_summary(path, document):
-    path.write_text(json.dumps(document, indent=2) + "\n")
-
-
-def write_curves(path, results):
-    """curves.csv: per condition and episode, mean and std over trials of the reward and the Q-difference."""
-    with open(path, "w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(["condition", "episode", "reward_mean", "reward_std", "q_diff_mean", "q_diff_std"])
-        for result in results:
-            stats = (result.rewards.mean(0), result.rewards.std(0), result.q_diff.mean(0), result.q_diff.std(0))
-            for episode, row in enumerate(zip(*stats)):
-                writer.writerow([result.name, episode, *(f"{value:.6g}" for value in row)])
-
-
-def panel_title(config, names, trials):
-    """Figure 2's caption line: map, theta, and the teachers' L and A (of the first condition)."""
-    condition = config.conditions[names[0]]
-    teacher = config.teachers[condition.teachers[0]] if condition.teachers else None
-    teaching = f", L={teacher.likelihood:g}, A={teacher.accuracy:g}" if teacher else ""
-    return f"{config.shared.map}: theta={condition.learner.theta:g}{teaching}, {trials} trials"
-
-
-def write_figure(path, results, title):
-    """Figure 2's layout for one panel: average reward on top, Q-difference below, std bands."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, (top, bottom) = plt.subplots(2, 1, figsize=(4.2, 5.6), sharex=True)
-    for result in sorted(results, key=lambda r: CONDITION_ORDER.index(r.name) if r.name in CONDITION_ORDER else 9):
-        episodes = np.arange(result.rewards.shape[1])
-        for axis, values in ((top, result.rewards), (bottom, result.q_diff)):
-            mean, std = values.mean(0), values.std(0)
-            (line,) = axis.plot(episodes, mean, label=result.name.replace("dm_taps", "DM-TAPS"), linewidth=1.2)
-            axis.fill_between(episodes, mean - std, mean + std, color=line.get_color(), alpha=0.15, linewidth=0)
-    top.set_ylabel("Average reward")
-    bottom.set_ylabel("Average Q-table difference")
-    bottom.set_xlabel("Episodes")
-    top.legend(fontsize=8)
-    top.set_title(title, fontsize=9)
-    figure.tight_layout()
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
+                            bool(done[row]), bool(truncated[row]), list(present))

@@ -9,6 +9,7 @@ from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -105,6 +106,49 @@ class GridMap:
                               for c, ch in enumerate(line)) for r, line in enumerate(self.cells))
         return GridMap(name=self.name, cells=cells, source=self.source,
                        move_cost_on_terminal=self.move_cost_on_terminal)
+
+
+class BatchedGrid:
+    """A grid's tables flattened and tiled over B episodes that run side by side, so that one `take` looks up
+    a whole batch: row b's state s is cell `b * S + s`, and its action a is entry `cell * A + a`. The runner
+    steps all its trials through one; env_node is a batch of one (cell = state)."""
+
+    def __init__(self, grid: GridMap, batch: int = 1):
+        self.grid, self.batch, self.num_actions = grid, batch, grid.num_actions
+        self.cell_offsets = np.arange(batch) * grid.num_states
+        self.next_cell = np.add.outer(self.cell_offsets, grid.next_state.ravel()).ravel()
+        self.reward = self.tiled(grid.reward)
+        self.terminal = self.tiled(grid.terminal)
+        self.start_cells = self.cell_offsets + grid.start
+
+    def tiled(self, table: np.ndarray) -> np.ndarray:
+        """A per-state or per-(state, action) table repeated for every row of the batch, flat."""
+        return np.tile(np.asarray(table).ravel(), self.batch)
+
+    def states(self, cells: np.ndarray) -> np.ndarray:
+        """The grid states of flat cells."""
+        return cells - self.cell_offsets
+
+
+class Step(NamedTuple):
+    """What one environment step gives, per row of the batch (flat cells and entries, see BatchedGrid)."""
+    entries: np.ndarray      # cell * A + action: what the learner and the teachers index
+    next_cells: np.ndarray
+    rewards: np.ndarray
+    done: np.ndarray         # reached a goal or a hole: the episode ends and does not bootstrap
+    truncated: np.ndarray    # not done, but the episode's max_moves-th step: it ends and bootstraps
+
+
+def env_step(env: BatchedGrid, cells: np.ndarray, actions: np.ndarray, step: int, max_moves: int) -> Step:
+    """One environment step of every row: `actions` taken in `cells` at step `step` of the episode.
+
+    The one definition of a step, done and truncation: the headless runner calls it for all its trials at
+    once, env_node as a batch of one."""
+    entries = cells * env.num_actions + actions
+    next_cells = env.next_cell.take(entries)
+    done = env.terminal.take(next_cells)
+    truncated = ~done & (step + 1 >= max_moves)
+    return Step(entries, next_cells, env.reward.take(entries), done, truncated)
 
 
 def parse_map(text: str, name: str = "map", source: str = "<text>", move_cost_on_terminal: bool = False) -> GridMap:

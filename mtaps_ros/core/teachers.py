@@ -81,9 +81,9 @@ class TeacherModel:
 
         `uniforms[..., 0]` decides whether to give feedback, `uniforms[..., 1]` its sign."""
         uniforms = np.asarray(uniforms)
-        gives = self.gives(episode, uniforms[..., 0])
-        positive = uniforms[..., 1] < self.positive_probability[np.asarray(states), np.asarray(actions)]
-        return np.where(gives, np.where(positive, 1, -1), 0).astype(np.int8)
+        given = self.gives(episode, uniforms[..., 0]).astype(np.int8)
+        return answer(given, -given, uniforms[..., 1],
+                      self.positive_probability[np.asarray(states), np.asarray(actions)])
 
     def gives(self, episode: int, u_give: ArrayLike) -> np.ndarray:
         """Whether feedback is given at all, elementwise (the runner decides a whole episode's at once)."""
@@ -95,6 +95,14 @@ class TeacherModel:
         fields["rows"] = None if self.params.rows is None else list(self.params.rows)
         return yaml.safe_dump({key: fields[key] for key in MODEL_KEYS if fields[key] is not None},
                               sort_keys=False)
+
+
+def answer(plus: np.ndarray, minus: np.ndarray, u_sign: np.ndarray, positive_probability: np.ndarray) -> np.ndarray:
+    """The teacher's answer, its one definition: `plus` where u_sign < P(positive | s, a), else `minus`.
+
+    `plus` is int8, 1 where feedback is given and 0 where not, `minus` its negative: respond() makes them per
+    call, the headless runner for a whole episode at once."""
+    return np.where(u_sign < positive_probability, plus, minus)
 
 
 def teacher_params(values: Mapping[str, Any]) -> TeacherParams:

@@ -13,6 +13,7 @@ is the one applied; the same Action again (the learner's re-request) is answered
 import sys
 import time
 
+import numpy as np
 from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import Empty
@@ -20,7 +21,7 @@ from std_msgs.msg import Empty
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
 from mtaps_ros.core.config import resolve_map
-from mtaps_ros.core.gridworld import MapError, load_map, true_q
+from mtaps_ros.core.gridworld import BatchedGrid, MapError, env_step, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
@@ -46,6 +47,7 @@ class EnvNode(Node):
             self.grid = load_map(resolve_map(self.p["map"], relative_to))
         except MapError as error:
             raise runtime.BadInput(f"{source}: map: {error}") from None
+        self.batch_of_one = BatchedGrid(self.grid)      # core.gridworld.env_step's tables: the runner's step
         self.lockstep = self.p["mode"] == "lockstep"
         self.episode, self.step, self.state = 0, 0, self.grid.start
         self.episode_reward = 0.0
@@ -179,11 +181,10 @@ class EnvNode(Node):
 
     def apply_pending(self):
         action, grid = self.pending.action, self.grid
-        next_state = int(grid.next_state[self.state, action])
-        done = bool(grid.terminal[next_state])
-        truncated = not done and self.step + 1 >= self.p["max_moves"]
+        moved = env_step(self.batch_of_one, np.array([self.state]), np.array([action]), self.step, self.p["max_moves"])
+        done, truncated = bool(moved.done[0]), bool(moved.truncated[0])
         msg = Transition(episode=self.episode, step=self.step, state=self.state, action=action,
-                         reward=float(grid.reward[self.state, action]), next_state=next_state, done=done,
+                         reward=float(moved.rewards[0]), next_state=int(moved.next_cells[0]), done=done,
                          truncated=truncated, feedback_from=self.answered())
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pending, self.answers, self.last = None, set(), msg

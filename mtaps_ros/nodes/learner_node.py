@@ -30,7 +30,7 @@ import numpy as np
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
 from mtaps_ros.core.config import learner_params
-from mtaps_ros.core.gridworld import MapError, parse_map
+from mtaps_ros.core.gridworld import BatchedGrid, MapError, env_step, parse_map
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
 from mtaps_ros.nodes import convert, qos, runtime
 from mtaps_ros.nodes.intake import FeedbackIntake
@@ -158,6 +158,7 @@ class LearnerNode(Node):
             self.refusals.refuse("events", f"EnvInfo: {error}")
             return
         self.info, self.grid = msg, grid
+        self.batch_of_one = BatchedGrid(grid)
         self.stream = StepStream(self.p["seed"], self.p["trial"], LEARNER_STREAM, msg.max_moves)
         self.learner = Learner(grid.num_states, grid.num_actions, self.learner_params)
         saved = self.tables.load(self.learner.q_global.shape)       # BadInput: one line, exit 2, file untouched
@@ -428,17 +429,17 @@ class LearnerNode(Node):
 
     def transition_problem(self, msg):
         """Why a Transition is not the reply to the learner's step, naming the first field, or ''."""
-        turn, grid = self.turn, self.grid
+        turn = self.turn
         for name, got, want in (("episode", msg.episode, turn.episode), ("step", msg.step, turn.step),
                                 ("state", msg.state, turn.state), ("action", msg.action, turn.action)):
             if got != want:
                 return f"{name} {got}: the learner took action {turn.action} in state {turn.state} at {turn.id}"
-        next_state = int(grid.next_state[turn.state, turn.action])
-        done = bool(grid.terminal[next_state])
-        expected = (("next_state", msg.next_state, next_state),
-                    ("reward", msg.reward, float(grid.reward[turn.state, turn.action])),
-                    ("done", msg.done, done),
-                    ("truncated", msg.truncated, not done and turn.step + 1 >= self.info.max_moves))
+        moved = env_step(self.batch_of_one, np.array([turn.state]), np.array([turn.action]), turn.step,
+                         self.info.max_moves)      # the env's own step (core.gridworld), a batch of one
+        expected = (("next_state", msg.next_state, int(moved.next_cells[0])),
+                    ("reward", msg.reward, float(moved.rewards[0])),
+                    ("done", msg.done, bool(moved.done[0])),
+                    ("truncated", msg.truncated, bool(moved.truncated[0])))
         for name, got, want in expected:
             if got != want:
                 return f"{name} {got} for {turn.id}: the map gives {want}"
