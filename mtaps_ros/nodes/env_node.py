@@ -191,7 +191,7 @@ class EnvNode(Node):
         if done or truncated:
             self.episode, self.step, self.state, self.episode_reward = self.episode + 1, 0, grid.start, 0.0
         else:
-            self.step, self.state = self.step + 1, next_state
+            self.step, self.state = self.step + 1, msg.next_state
             self.episode_reward += msg.reward
         self.transitions.publish(msg)
         if self.episode >= self.p["episodes"]:
