@@ -109,7 +109,7 @@ def run_episode(run: BatchRun, episode: int, observer: Any = None) -> tuple[np.n
     learner, num_actions = run.learner, run.env.num_actions
     present = learner.present_teachers()
     batch = len(run.trial_ids)
-    cells = run.env.start_cells
+    cells: np.ndarray = run.env.start_cells
     active = np.ones(batch, dtype=bool)
     rewards = np.zeros(batch)
     steps = np.zeros(batch, dtype=np.int64)

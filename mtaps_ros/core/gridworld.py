@@ -36,7 +36,7 @@ class GridMap:
     reward: np.ndarray = field(init=False, repr=False)  # (S, A) float
     terminal: np.ndarray = field(init=False, repr=False)  # (S,) bool: goals and holes
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         rows, cols = self.rows, self.cols
         next_state = np.empty((rows * cols, NUM_ACTIONS), dtype=np.int64)
         for row in range(rows):
@@ -59,23 +59,23 @@ class GridMap:
             object.__setattr__(self, name, value)
 
     @property
-    def rows(self):
+    def rows(self) -> int:
         return len(self.cells)
 
     @property
-    def cols(self):
+    def cols(self) -> int:
         return len(self.cells[0])
 
     @property
-    def num_states(self):
+    def num_states(self) -> int:
         return self.rows * self.cols
 
     @property
-    def num_actions(self):
+    def num_actions(self) -> int:
         return NUM_ACTIONS
 
     @property
-    def text(self):
+    def text(self) -> str:
         """The grid as EnvInfo.map_text carries it: rows joined by newlines."""
         return "\n".join(self.cells)
 
@@ -83,11 +83,11 @@ class GridMap:
         return [r * self.cols + c for r, line in enumerate(self.cells) for c, ch in enumerate(line) if ch == kind]
 
     @property
-    def start(self):
+    def start(self) -> int:
         return self.states_of(START)[0]
 
     @property
-    def goals(self):
+    def goals(self) -> list[int]:
         return self.states_of(GOAL)
 
     def goals_on_side(self, side: str) -> list[int]:

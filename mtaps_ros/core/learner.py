@@ -2,9 +2,13 @@
 
 Tables are (B, S, A); the live learner is B = 1 and runs the same code. Teacher events are batch-wide
 (every trial follows the same schedule) and carry the first episode they apply to."""
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtaps_ros.core import params as param_table
 from mtaps_ros.core.policy import choose_action, shaped_policy
@@ -37,7 +41,7 @@ class LearnerParams:
     present_weight: str = _DEFAULT["present_weight"]
 
 
-def minmax_merge(q_global, q_teacher):
+def minmax_merge(q_global: np.ndarray, q_teacher: np.ndarray) -> np.ndarray:
     """Alg. 2: where both are negative keep the smaller, else the larger."""
     both_negative = (q_global < 0) & (q_teacher < 0)
     return np.where(both_negative, np.minimum(q_global, q_teacher), np.maximum(q_global, q_teacher))
@@ -46,7 +50,7 @@ def minmax_merge(q_global, q_teacher):
 VALUE_TOLERANCE = 1e-9  # experienced values this close to a state's best count as equally good
 
 
-def agreement_weight(f_teacher, q_teacher):
+def agreement_weight(f_teacher: np.ndarray, q_teacher: np.ndarray) -> np.ndarray:
     """w_n = sum(F_n * sign(A_n)) / sum(|F_n|), A_n = Q_n - mean_a Q_n; 0 without feedback. Per batch row.
 
     `weight: advantage`. With Q starting at 0 and a cost on every move, the actions a learner took sink
@@ -55,14 +59,15 @@ def agreement_weight(f_teacher, q_teacher):
     return signed_agreement(f_teacher, advantage_sign)
 
 
-def signed_agreement(f_teacher, verdict):
+def signed_agreement(f_teacher: np.ndarray, verdict: np.ndarray) -> np.ndarray:
     """sum(F_n * verdict) / sum(|F_n| where verdict != 0); 0 where nothing was judged. Per batch row."""
     total = (np.abs(f_teacher) * (verdict != 0)).sum(axis=(-2, -1))
     agreement = (f_teacher * verdict).sum(axis=(-2, -1))
     return np.where(total > 0, agreement / np.where(total > 0, total, 1.0), 0.0)
 
 
-def experienced_values(next_cells, rewards, bootstrap, tolerance=1e-12, max_sweeps=10_000):
+def experienced_values(next_cells: np.ndarray, rewards: np.ndarray, bootstrap: np.ndarray, tolerance: float = 1e-12,
+                       max_sweeps: int = 10_000) -> np.ndarray:
     """Q of the transitions experienced, by value iteration: (B, S, A), -inf where the outcome is unknown.
 
     next_cells (B, S, A) is the flat cell b * S + s' last reached from (s, a), -1 where (s, a) was never
@@ -84,7 +89,7 @@ def experienced_values(next_cells, rewards, bootstrap, tolerance=1e-12, max_swee
     return q
 
 
-def experienced_weight(f_teacher, experienced_q):
+def experienced_weight(f_teacher: np.ndarray, experienced_q: np.ndarray) -> np.ndarray:
     """w_n judged against what the environment's reward taught (`weight: experienced`): in each state with
     at least two actions of known, unequal value, +1 for an action within VALUE_TOLERANCE of the best known
     and -1 for the others; w_n = sum(F_n * that) / sum(|F_n| judged). Per batch row."""
@@ -99,7 +104,7 @@ def experienced_weight(f_teacher, experienced_q):
 class TeacherSlot:
     """A present teacher's tables: Q_n (possibly the global Q itself) and F_n."""
 
-    def __init__(self, teacher_id, q, f):
+    def __init__(self, teacher_id: str, q: np.ndarray, f: np.ndarray):
         self.teacher_id, self.q, self.f = teacher_id, q, f
         self.feedback_count = np.zeros(f.shape[0], dtype=np.int64)
 
@@ -107,16 +112,16 @@ class TeacherSlot:
 class Learner:
     """B parallel learners on one grid; every per-step call takes arrays of B (a mask skips finished rows)."""
 
-    def __init__(self, num_states, num_actions, params, batch=1):
+    def __init__(self, num_states: int, num_actions: int, params: LearnerParams, batch: int = 1):
         self.params, self.batch = params, batch
         self.num_states, self.num_actions = num_states, num_actions
         self.q_global = np.zeros((batch, num_states, num_actions))
         self.f_global = np.zeros((batch, num_states, num_actions))
-        self.teachers = {}  # teacher_id -> TeacherSlot, in order of arrival
-        self.pending = []  # (episode, order of arrival, kind, teacher_id)
+        self.teachers: dict[str, TeacherSlot] = {}  # in order of arrival
+        self.pending: list[tuple[int, int, str, str]] = []  # (episode, order of arrival, kind, teacher_id)
         self.episode = -1
-        self.merged_ids = []
-        self.merged_weights = []  # one (B,) array per merge
+        self.merged_ids: list[str] = []
+        self.merged_weights: list[np.ndarray] = []  # one (B,) array per merge
         self.rejected = {"feedback": 0, "transitions": 0, "events": 0}
         self._cell_offsets = np.arange(batch) * num_states
         # What each tried (s, a) last led to, for `weight: experienced`; one spare entry takes the rows a
@@ -125,25 +130,25 @@ class Learner:
         entries = batch * num_states * num_actions + 1
         self._seen_next = np.full(entries, -1, dtype=np.int64)
         self._seen_reward, self._seen_bootstrap = np.zeros(entries), np.zeros(entries)
-        self._distrusted = {}  # teacher_id -> (B,) rows where `present_weight: gate` stopped its shaping
+        self._distrusted: dict[str, np.ndarray] = {}  # teacher_id -> (B,) rows where `present_weight: gate` stopped its shaping
         self._table_size = batch * num_states * num_actions
         self._refresh_views()
 
     # --- teacher events -------------------------------------------------------------------------------
-    def arrive(self, teacher_id, episode, leave_episode=NEVER):
+    def arrive(self, teacher_id: str, episode: int, leave_episode: int | None = NEVER) -> None:
         """Teacher arrives at `episode`; a leave_episode > episode schedules its departure too."""
         self._schedule(episode, ARRIVE, teacher_id)
         if leave_episode is not None and leave_episode > episode:
             self._schedule(leave_episode, LEAVE, teacher_id)
 
-    def leave(self, teacher_id, episode):
+    def leave(self, teacher_id: str, episode: int) -> None:
         self._schedule(episode, LEAVE, teacher_id)
 
-    def lost(self, teacher_id, episode):
+    def lost(self, teacher_id: str, episode: int) -> None:
         """A teacher whose liveliness lapsed: merged like a departure."""
         self._schedule(episode, LOST, teacher_id)
 
-    def _schedule(self, episode, kind, teacher_id):
+    def _schedule(self, episode: int, kind: str, teacher_id: str) -> None:
         if not isinstance(episode, (int, np.integer)) or episode < 0 or not str(teacher_id):
             self.rejected["events"] += 1
             return
@@ -151,7 +156,7 @@ class Learner:
         if self.episode >= 0 and episode <= self.episode:
             self._apply_due(self.episode)
 
-    def begin_episode(self, episode):
+    def begin_episode(self, episode: int) -> None:
         """Start `episode`: apply every pending event due by then, in order."""
         self.episode = int(episode)
         self._apply_due(self.episode)
@@ -159,7 +164,7 @@ class Learner:
             self._distrusted = self.distrusted_teachers()
             self._refresh_views()
 
-    def _apply_due(self, episode):
+    def _apply_due(self, episode: int) -> None:
         due = sorted(event for event in self.pending if event[0] <= episode)
         self.pending = [event for event in self.pending if event[0] > episode]
         for _, _, kind, teacher_id in due:
@@ -168,7 +173,7 @@ class Learner:
             else:
                 self._apply_leave(teacher_id)
 
-    def _apply_arrive(self, teacher_id):
+    def _apply_arrive(self, teacher_id: str) -> None:
         if teacher_id in self.teachers:
             self.rejected["events"] += 1
             return
@@ -181,7 +186,7 @@ class Learner:
         self.teachers[teacher_id] = TeacherSlot(teacher_id, q, f)
         self._refresh_views()
 
-    def _apply_leave(self, teacher_id):
+    def _apply_leave(self, teacher_id: str) -> None:
         slot = self.teachers.pop(teacher_id, None)
         if slot is None:
             self.rejected["events"] += 1
@@ -202,20 +207,20 @@ class Learner:
         else:
             self.f_global += np.maximum(weight, 0.0)[:, None, None] * slot.f
 
-    def teacher_weight(self, slot, experienced_q=None):
+    def teacher_weight(self, slot: TeacherSlot, experienced_q: np.ndarray | None = None) -> np.ndarray:
         """w_n of a teacher's tables, (B,), by the `weight` option (experienced_q: the values to judge by,
         when already computed)."""
         if self.params.weight == "advantage":
             return agreement_weight(slot.f, slot.q)
         return experienced_weight(slot.f, self.experienced_q() if experienced_q is None else experienced_q)
 
-    def experienced_q(self):
+    def experienced_q(self) -> np.ndarray:
         """experienced_values() of every transition tried so far, (B, S, A)."""
         shape = self.q_global.shape
         return experienced_values(self._seen_next[:-1].reshape(shape), self._seen_reward[:-1].reshape(shape),
                                   self._seen_bootstrap[:-1].reshape(shape))
 
-    def distrusted_teachers(self):
+    def distrusted_teachers(self) -> dict[str, np.ndarray]:
         """`present_weight: gate`, beyond the paper: per present teacher, the rows (B,) whose running w_n
         (teacher_weight() of its tables so far) is below 0. Those rows' policies are not shaped by it until
         its w_n recovers; a teacher with nothing judged (w_n = 0) keeps shaping. Recomputed at episode
@@ -227,22 +232,22 @@ class Learner:
                       for teacher_id, slot in self.teachers.items()}
         return {teacher_id: rows for teacher_id, rows in distrusted.items() if rows.any()}
 
-    def present_teachers(self):
+    def present_teachers(self) -> list[str]:
         return list(self.teachers)
 
     # --- acting and learning --------------------------------------------------------------------------
-    def acting_q(self):
+    def acting_q(self) -> np.ndarray:
         """The Q the learner acts with: the last arrived present teacher's, else the global one."""
         return next(reversed(self.teachers.values())).q if self.teachers else self.q_global
 
-    def feedback_tables(self):
+    def feedback_tables(self) -> list[np.ndarray]:
         """The feedback tables that shape the policy now (plain: the one shared F)."""
         if self.params.algorithm == "plain" or not self.teachers:
             return [self.f_global]
         tables = [slot.f for slot in self.teachers.values()]
         return tables + [self.f_global] if self.feedback_gates() else tables
 
-    def feedback_gates(self):
+    def feedback_gates(self) -> list[np.ndarray]:
         """Per feedback_tables() entry, the rows (B,) it shapes; [] when every table shapes every row.
         With `present_weight: gate`: a present teacher shapes the rows that trust it, and F_g (as when no
         teacher is present) the rows that trust none of the present teachers."""
@@ -251,11 +256,11 @@ class Learner:
         trusted = [~self._distrusted[t] if t in self._distrusted else np.ones(self.batch, bool) for t in self.teachers]
         return trusted + [~np.logical_or.reduce(trusted)]
 
-    def policy(self, states):
+    def policy(self, states: ArrayLike) -> np.ndarray:
         """pi over actions for each row's state: (B, A)."""
         return self.policy_at(self._cells(states))
 
-    def policy_at(self, cells):
+    def policy_at(self, cells: np.ndarray) -> np.ndarray:
         """policy() of the flat cells b * S + s (the runner computes them once a step)."""
         q = self._acting_by_cell.take(cells, axis=0)
         deltas = self._feedback_by_cell.take(cells, axis=1)     # (N, B, A): every present teacher in one take
@@ -264,7 +269,7 @@ class Learner:
             deltas = deltas * self._gates_by_cell.take(cells, axis=1)
         return shaped_policy(q, deltas, self.params.tau, self.params.confidence)
 
-    def _refresh_views(self):
+    def _refresh_views(self) -> None:
         """The views the per-step calls index, remade whenever a teacher arrives or leaves (the tables
         themselves are only ever updated in place). Separate per-teacher tables are moved into one stacked
         (N, B, S, A) array whose rows the slots then hold as views, so that a step reads and updates all N
@@ -289,7 +294,7 @@ class Learner:
         self._updated_q_cell_offsets = self._updated_q_entry_offsets // self.num_actions
 
     @staticmethod
-    def _stack_into(slots, table):
+    def _stack_into(slots: list[TeacherSlot], table: str) -> np.ndarray:
         """One stacked copy of the slots' `table` ("f", "q" or "feedback_count"); each slot's becomes its row
         (a view), so in-place updates through either are the same update."""
         stack = np.stack([getattr(slot, table) for slot in slots])
@@ -297,13 +302,14 @@ class Learner:
             setattr(slot, table, row)
         return stack
 
-    def act(self, states, uniforms):
+    def act(self, states: ArrayLike, uniforms: ArrayLike) -> np.ndarray:
         """Actions (B,) from the shaped policy with this step's uniforms (B, 2): (u_explore, u_pick)."""
         states = np.asarray(states, dtype=np.int64)
         uniforms = np.asarray(uniforms)
         return choose_action(self.policy(states), self.params.theta, uniforms[:, 0], uniforms[:, 1])
 
-    def feedback(self, teacher_id, states, actions, values, mask=None):
+    def feedback(self, teacher_id: str, states: ArrayLike, actions: ArrayLike, values: ArrayLike,
+                 mask: ArrayLike | None = None) -> np.ndarray:
         """Validated feedback (B,) in {-1, 0, +1} of a present teacher: bad rows or an absent teacher are
         rejected and counted, never raised. Returns the rows accepted."""
         states, actions, values, valid = self._checked(states, actions, values, mask)
@@ -315,7 +321,8 @@ class Learner:
             self.apply_feedback(teacher_id, states, actions, np.where(valid, values, 0.0))
         return valid
 
-    def feedback_step(self, teacher_ids, states, actions, values, mask=None):
+    def feedback_step(self, teacher_ids: Sequence[str], states: ArrayLike, actions: ArrayLike, values: ArrayLike,
+                      mask: ArrayLike | None = None) -> np.ndarray:
         """feedback() of N teachers on the same (state, action) rows, e.g. a lockstep step's messages, in
         one update whatever N is: `values` is (N, B), applied in the order given, exactly as N feedback()
         calls would be (np.add.at: in plain mode they all add to the one F). Returns the accepted (N, B).
@@ -336,23 +343,24 @@ class Learner:
         return valid
 
     @staticmethod
-    def _feedback_values(values):
+    def _feedback_values(values: np.ndarray) -> np.ndarray:
         """Which values are feedback: -1, 0 or +1."""
         return (np.abs(values) <= 1) & (values == np.trunc(values))
 
-    def apply_feedback(self, teacher_id, states, actions, values):
+    def apply_feedback(self, teacher_id: str, states: ArrayLike, actions: ArrayLike, values: np.ndarray) -> None:
         """F_n[s, a] += value on every row (0 = nothing): the update itself, for input valid by
         construction (the runner); nodes call feedback()."""
         self.apply_feedback_at(teacher_id, self._entries(states, actions), values)
 
-    def apply_feedback_at(self, teacher_id, entries, values):
+    def apply_feedback_at(self, teacher_id: str, entries: np.ndarray, values: np.ndarray) -> None:
         """apply_feedback() at the flat entries (b * S + s) * A + a."""
         slot = self.teachers[teacher_id]
         f = slot.f.reshape(-1)
         f.put(entries, f.take(entries) + values)
         slot.feedback_count += values != 0
 
-    def learn(self, states, actions, rewards, next_states, done, mask=None):
+    def learn(self, states: ArrayLike, actions: ArrayLike, rewards: ArrayLike, next_states: ArrayLike,
+              done: ArrayLike, mask: ArrayLike | None = None) -> np.ndarray:
         """Validated transitions (B,): out-of-range rows or non-finite rewards are rejected and counted.
         Returns the rows accepted."""
         states, actions, rewards, valid = self._checked(states, actions, rewards, mask)
@@ -363,13 +371,15 @@ class Learner:
                               self._batch_array(done, bool), valid)
         return valid
 
-    def apply_transition(self, states, actions, rewards, next_states, done, weight):
+    def apply_transition(self, states: ArrayLike, actions: ArrayLike, rewards: np.ndarray, next_states: ArrayLike,
+                         done: np.ndarray, weight: np.ndarray) -> None:
         """Q[s,a] += lr * weight * (r + gamma (1 - done) max Q[s'] - Q[s,a]) on every row (weight 0: no
         change), in every present teacher's Q_n, or Q_g when none is present or Q is shared."""
         self.apply_transition_at(self._entries(states, actions), rewards, self.params.gamma * ~done,
                                  self._cells(next_states), self.params.learning_rate * weight)
 
-    def apply_transition_at(self, entries, rewards, bootstrap, next_cells, step):
+    def apply_transition_at(self, entries: np.ndarray, rewards: np.ndarray, bootstrap: np.ndarray,
+                            next_cells: np.ndarray, step: np.ndarray) -> None:
         """apply_transition() at flat entries and next cells, with bootstrap = gamma * (1 - done) and
         step = lr * weight already made (the runner takes them from per-state tables)."""
         stacked = self._updated_q_entry_offsets + entries                  # (N, B): every updated Q at once
@@ -385,23 +395,24 @@ class Learner:
 
     # Tables are contiguous (B, S, A); one row's (s, a) is entry (b * S + s) * A + a of the flat view.
     # take/put on those indices do what q[rows, s, a] does at a fraction of the cost of fancy indexing.
-    def _cells(self, states):
+    def _cells(self, states: Any) -> np.ndarray:
         return self._cell_offsets + states
 
-    def _entries(self, states, actions):
+    def _entries(self, states: Any, actions: Any) -> np.ndarray:
         return (self._cell_offsets + states) * self.num_actions + actions
 
-    def _by_cell(self, table):
+    def _by_cell(self, table: np.ndarray) -> np.ndarray:
         return table.reshape(-1, self.num_actions)
 
-    def _mask(self, mask):
+    def _mask(self, mask: ArrayLike | None) -> np.ndarray:
         return np.ones(self.batch, bool) if mask is None else np.asarray(mask, dtype=bool)
 
-    def _batch_array(self, values, dtype):
+    def _batch_array(self, values: ArrayLike, dtype: Any) -> np.ndarray:
         values = np.asarray(values, dtype=dtype)
         return values if values.shape == (self.batch,) else np.broadcast_to(values, (self.batch,)).copy()
 
-    def _checked(self, states, actions, values, mask):
+    def _checked(self, states: ArrayLike, actions: ArrayLike, values: ArrayLike, mask: ArrayLike | None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Arrays of B and the rows that are in range (out-of-range rows are left out, not an error).
 
         Rows left out get index 0 and contribute nothing, so every update is one fancy-indexed write."""
@@ -413,7 +424,7 @@ class Learner:
         return np.where(valid, states, 0), np.where(valid, actions, 0), values, valid
 
     # --- status and persistence -----------------------------------------------------------------------
-    def status(self, trial=0):
+    def status(self, trial: int = 0) -> dict[str, Any]:
         """One row's tables and counters with the fields of LearnerStatus.msg (lists, not arrays)."""
         return {
             "episode": max(self.episode, 0),
@@ -431,11 +442,11 @@ class Learner:
             "rejected_events": self.rejected["events"],
         }
 
-    def save(self, path):
+    def save(self, path: str | Path) -> None:
         """The global tables as npz, so a restarted robot keeps what it learned."""
         np.savez(path, global_q=self.q_global, global_f=self.f_global)
 
-    def load(self, path):
+    def load(self, path: str | Path) -> None:
         """Global tables from save(); ValueError naming the file when it does not fit this learner."""
         try:
             with np.load(path) as data:

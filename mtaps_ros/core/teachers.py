@@ -57,7 +57,7 @@ class TeacherModel:
         self.good = self._good_table()
         self.positive_probability = params.accuracy * self.good + (1 - params.accuracy) * (1 - self.good)
 
-    def _good_table(self):
+    def _good_table(self) -> np.ndarray:
         p, grid = self.params, self.grid
         if p.model == "random":
             return np.full((grid.num_states, grid.num_actions), 0.5)
