@@ -168,3 +168,23 @@ def test_the_topics_table_is_topics_py():
         assert type_name.strip("`") == topic.type_name, topic.name
         assert qos.startswith("reliable, " + ("transient_local" if topic.transient_local else "volatile")), topic.name
         assert re.search(rf"depth {topic.depth}\b", qos), f"{topic.name}: {qos}, topics.py: depth {topic.depth}"
+
+
+def test_the_commands_it_lists_are_the_cli_s():
+    from mtaps_ros.cli import COMMANDS
+    listed = DESIGN.split("the `mtaps` command (", 1)[1].split(")", 1)[0]
+    assert set(re.findall(r"`([\w-]+)`", listed)) == set(COMMANDS)
+
+
+def test_the_observer_calls_it_lists_are_the_headless_recorder_s():
+    """The runner's observer contract: each `observer.NAME(arguments)` line names HeadlessRecorder's
+    parameters, in order."""
+    import inspect
+
+    from mtaps_ros.bag.headless import HeadlessRecorder
+    calls = re.findall(r"`observer\.(\w+)\(([^)]*)\)`", DESIGN)
+    assert len(calls) == 6
+    for name, arguments in calls:
+        documented = [argument.split("=")[0].strip() for argument in arguments.split(",")]
+        actual = list(inspect.signature(getattr(HeadlessRecorder, name)).parameters)[1:]
+        assert documented == actual, f"observer.{name}: DESIGN.md {documented}, bag/headless.py {actual}"
