@@ -1,23 +1,24 @@
-"""env_node and oracle_teacher driven through their callbacks in this process, checked against the headless
-runner step for step: the env's Transitions (core.gridworld.env_step, done and truncation) and the oracle's
-answers (core.teachers.answer) are those of the runner's trial.
+"""learner_node, env_node and oracle_teacher driven through their callbacks in this process, checked against
+the headless runner step for step: the learner's Actions, the oracle's answers (core.teachers.answer) and the
+env's Transitions (core.gridworld.env_step, done and truncation) are those of the runner's trial.
 
-The nodes are the real classes, built with rclpy initialised on this test's own domain (their publishers
-exist, nobody subscribes); every message is handed to their callbacks directly, so the session runs without
-waiting on DDS. The learner's side is the core Learner as a batch of one, called the way learner_node calls
-it. The slow DDS tests (test_session.py, test_faults.py) then only show the transport."""
+The nodes are the real classes, built with rclpy initialised on this test's own domain; every message one
+node publishes is handed to the next one's callback directly (nothing is spun), so the session runs without
+waiting on DDS. The slow DDS tests (test_session.py, test_faults.py) then only show the transport."""
 import numpy as np
 import pytest
 import rclpy
 import yaml
 
+from conftest import wait_for
 from mtaps_ros.core.config import load_config
 from mtaps_ros.core.experiment import run_condition
-from mtaps_ros.core.learner import LEARNER_STREAM, Learner
+from mtaps_ros.core.gridworld import true_q
+from mtaps_ros.nodes import convert
 from mtaps_ros.nodes.env_node import EnvNode
+from mtaps_ros.nodes.learner_node import LearnerNode
 from mtaps_ros.nodes.oracle_teacher import OracleTeacher
-from mtaps_ros.nodes.streams import StepStream
-from mtaps_interfaces.msg import Action, EnvInfo, Feedback, TeacherEvent
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback, TeacherEvent
 
 EPISODES, TRIALS = 12, 4
 
@@ -70,39 +71,60 @@ def ros_in_process(ros_env, monkeypatch):
     rclpy.try_shutdown()
 
 
-def drive_session(env, oracle, config):
-    """A lockstep session through the nodes' callbacks, the learner a core Learner of one as learner_node runs
-    it; returns the same tuples as Recorded."""
+def env_info(env):
+    """The EnvInfo env_node publishes at start."""
+    grid = env.grid
+    return EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols, start_state=grid.start,
+                   num_actions=grid.num_actions, max_moves=env.p["max_moves"], gamma=env.p["gamma"],
+                   true_q=true_q(grid, env.p["gamma"]).ravel().tolist())
+
+
+def env_state(env):
+    """The EnvState env_node publishes after a step: RUNNING at the step it waits for, or FINISHED."""
+    if env.finished_at is None:
+        return EnvState(phase=EnvState.RUNNING, episode=env.episode, step=env.step, state=env.state,
+                        episodes=env.p["episodes"])
+    return EnvState(phase=EnvState.FINISHED, episode=env.last.episode, step=env.last.step,
+                    state=env.last.next_state, episodes=env.p["episodes"])
+
+
+def drive_session(env, oracle, learner):
+    """A lockstep session through the three nodes' callbacks, each message handed on as DDS would deliver it;
+    returns the same tuples as Recorded."""
     seen = []
-    info = EnvInfo(map_name=env.grid.name, map_text=env.grid.text, rows=env.grid.rows, cols=env.grid.cols,
-                   start_state=env.grid.start, num_actions=env.grid.num_actions, max_moves=env.p["max_moves"],
-                   gamma=env.p["gamma"])
-    oracle.on_env_info(info)
-    env.on_teacher_event(TeacherEvent(kind=TeacherEvent.ARRIVE, teacher_id=oracle.teacher_id))
-    learner = Learner(env.grid.num_states, env.grid.num_actions, config.conditions["live"].learner)
-    learner.arrive(oracle.teacher_id, oracle.join_episode, oracle.leave_episode)
-    stream = StepStream(config.shared.seed, config.shared.trial, LEARNER_STREAM, env.p["max_moves"])
-    learner.begin_episode(0)
-    while env.finished_at is None:
-        episode, step, state = env.episode, env.step, env.state
-        action = int(learner.act([state], stream.row(episode, step)[None])[0])
-        present = learner.present_teachers()
-        seen.append(["action", episode, step, state, action, present])
-        env.on_action(Action(episode=episode, step=step, state=state, action=action, present_teachers=present))
+    oracle.on_env_info(env_info(env))
+    arrive = convert.teacher_event(oracle.teacher_id, TeacherEvent.ARRIVE, oracle.join_episode, oracle.presence.stamp(),
+                                   leave_episode=max(oracle.leave_episode, 0), description=oracle.describe())
+    env.on_teacher_event(arrive)
+    learner.on_teacher_event(arrive)
+    learner.on_env_info(env_info(env))
+    learner.on_env_state(env_state(env))
+
+    def started():      # the learner's poll timer, which starts it once its endpoints matched the env's
+        learner.on_poll()
+        return learner.turn is not None
+    wait_for(started, 5.0, message="the learner's first Action")
+    while not learner.finished:
+        turn, present = learner.turn, learner.learner.present_teachers()
+        action = Action(episode=turn.episode, step=turn.step, state=turn.state, action=turn.action,
+                        present_teachers=present)
+        seen.append(["action", turn.episode, turn.step, turn.state, turn.action, present])
+        env.on_action(action)
         if oracle.teacher_id in present:
-            oracle.episode, oracle.step = episode, step       # what TeacherNode.on_action sets before respond()
-            value = int(oracle.respond(state, action))
-            seen.append(["feedback", oracle.teacher_id, episode, step, state, action, value])
-            env.on_feedback(Feedback(teacher_id=oracle.teacher_id, episode=episode, step=step, state=state,
-                                     action=action, value=value))
-            learner.feedback(oracle.teacher_id, [state], [action], [value])
+            oracle.episode, oracle.step = turn.episode, turn.step   # what TeacherNode.on_action sets for respond()
+            value = int(oracle.respond(turn.state, turn.action))
+            seen.append(["feedback", oracle.teacher_id, turn.episode, turn.step, turn.state, turn.action, value])
+            feedback = Feedback(teacher_id=oracle.teacher_id, episode=turn.episode, step=turn.step, state=turn.state,
+                                action=turn.action, value=value)
+            env.on_feedback(feedback)
+            learner.on_feedback(feedback)
         moved = env.last
-        assert (moved.episode, moved.step) == (episode, step), "the env did not step on the answered Action"
+        assert (moved.episode, moved.step) == (turn.episode, turn.step), "the env did not step on the Action"
         seen.append(["transition", moved.episode, moved.step, moved.state, moved.action, moved.reward,
                      moved.next_state, moved.done, moved.truncated])
-        learner.learn([state], [action], [moved.reward], [moved.next_state], [moved.done])
-        if moved.done or moved.truncated:
-            learner.begin_episode(episode + 1)
+        learner.on_transition(moved)
+        learner.on_env_state(env_state(env))
+    assert env.finished_at is not None, "the learner finished before the env"
     return seen
 
 
@@ -111,18 +133,19 @@ def drive_session(env, oracle, config):
                  "join_episode": 2, "leave_episode": 8}, 1),
     ("plain", {"id": "perfect", "model": "perfect", "likelihood": 0.6, "accuracy": 0.8}, 3),
 ])
-def test_env_and_oracle_callbacks_step_as_the_runner(tmp_path, ros_in_process, algorithm, teacher, trial):
+def test_learner_env_and_oracle_callbacks_step_as_the_runner(tmp_path, ros_in_process, algorithm, teacher, trial):
     path = tmp_path / "session.yaml"
     teacher_id = session_config(path, algorithm, dict(teacher), trial)
     config = load_config(path)
     ros_in_process(["--ros-args", "--params-file", str(path), "-r", f"oracle_teacher:__node:={teacher_id}"])
-    env, oracle = EnvNode(str(path)), OracleTeacher(str(path))
+    env, oracle, learner = EnvNode(str(path)), OracleTeacher(str(path)), LearnerNode(str(path))
     try:
         assert oracle.teacher_id == teacher_id
-        live = drive_session(env, oracle, config)
+        live = drive_session(env, oracle, learner)
     finally:
-        oracle.destroy_node()
-        env.destroy_node()
+        for node in (learner, oracle, env):
+            node.destroy_node()
+    assert not learner.refusals.counts and not env.refusals.counts, "every message was accepted"
     recorded = Recorded(trial)
     result = run_condition(config, "live", trial_ids=range(TRIALS), observer=recorded)
     assert len(live) == len(recorded.steps)
@@ -136,3 +159,4 @@ def test_env_and_oracle_callbacks_step_as_the_runner(tmp_path, ros_in_process, a
     for step in transitions:
         rewards[step[1]] += step[5]
     np.testing.assert_array_equal(rewards, result.rewards[trial])
+    np.testing.assert_array_equal([learner.rewards[episode] for episode in range(EPISODES)], result.rewards[trial])
