@@ -62,10 +62,11 @@ def batch_run(config: Config, condition: Condition, trial_ids: tuple, seed: int)
     env = BatchedGrid(grid, len(trial_ids))
     models = {teacher_id: TeacherModel(config.teachers[teacher_id], grid, gamma) for teacher_id in condition.teachers}
     return BatchRun(
-        trial_ids, grid, env, Learner(grid.num_states, grid.num_actions, condition.learner, batch=len(trial_ids)),
-        condition.learner, models, {teacher_id: env.tiled(model.positive_probability) for teacher_id, model in models.items()},
-        env.tiled(gamma * ~grid.terminal),
-        UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2)), max_moves)
+        trial_ids=trial_ids, grid=grid, env=env, params=condition.learner, models=models, max_moves=max_moves,
+        learner=Learner(grid.num_states, grid.num_actions, condition.learner, batch=len(trial_ids)),
+        positive_of={teacher_id: env.tiled(model.positive_probability) for teacher_id, model in models.items()},
+        bootstrap_of=env.tiled(gamma * ~grid.terminal),
+        streams=UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2)))
 
 
 def run_condition(config: Config, condition_name: str, trial_ids: Iterable[int] | None = None,
@@ -151,7 +152,8 @@ class QDifferences:
         self.history[episode % size] = acting_q
         if episode % size == size - 1 or episode == self.q_diff.shape[1] - 1:
             first = episode - episode % size
-            self.q_diff[:, first:episode + 1] = q_difference(self.history[:episode + 1 - first], self.q_star, self.grid).T
+            measured = q_difference(self.history[:episode + 1 - first], self.q_star, self.grid)
+            self.q_diff[:, first:episode + 1] = measured.T
 
 
 def step_draws(streams: UniformStreams, models: dict[str, TeacherModel], present: Sequence[str], episode: int,

@@ -130,7 +130,8 @@ class Learner:
         entries = batch * num_states * num_actions + 1
         self._seen_next = np.full(entries, -1, dtype=np.int64)
         self._seen_reward, self._seen_bootstrap = np.zeros(entries), np.zeros(entries)
-        self._distrusted: dict[str, np.ndarray] = {}  # teacher_id -> (B,) rows where `present_weight: gate` stopped its shaping
+        # teacher_id -> (B,) rows where `present_weight: gate` stopped its shaping
+        self._distrusted: dict[str, np.ndarray] = {}
         self._table_size = batch * num_states * num_actions
         self._refresh_views()
 
