@@ -1,0 +1,162 @@
+"""learner_node, env_node and oracle_teacher driven through their callbacks in this process, checked against
+the headless runner step for step: the learner's Actions, the oracle's answers (core.teachers.answer) and the
+env's Transitions (core.gridworld.env_step, done and truncation) are those of the runner's trial.
+
+The nodes are the real classes, built with rclpy initialised on this test's own domain; every message one
+node publishes is handed to the next one's callback directly (nothing is spun), so the session runs without
+waiting on DDS. The slow DDS tests (test_session.py, test_faults.py) then only show the transport."""
+import numpy as np
+import pytest
+import rclpy
+import yaml
+
+from conftest import wait_for
+from mtaps_ros.core.config import load_config
+from mtaps_ros.core.experiment import run_condition
+from mtaps_ros.core.gridworld import true_q
+from mtaps_ros.nodes import convert
+from mtaps_ros.nodes.env_node import EnvNode
+from mtaps_ros.nodes.learner_node import LearnerNode
+from mtaps_ros.nodes.oracle_teacher import OracleTeacher
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback, TeacherEvent
+
+EPISODES, TRIALS = 12, 4
+
+
+def session_config(path, algorithm, teacher, trial):
+    """A lockstep session of trial `trial`'s streams with one oracle `teacher` (a dict of its keys, the node
+    name its "id"), also runnable by the runner as the condition "live". max_moves 6: some episodes are
+    truncated, others end in a goal or a hole."""
+    teacher_id = teacher.pop("id")
+    path.write_text(yaml.safe_dump({
+        "/**": {"ros__parameters": {"map": "env_a", "seed": 7, "trial": trial, "gamma": 0.9, "max_moves": 6}},
+        "env_node": {"ros__parameters": {"mode": "lockstep", "episodes": EPISODES}},
+        "learner_node": {"ros__parameters": {"algorithm": algorithm, "tau": 0.1, "theta": 0.05}},
+        teacher_id: {"ros__parameters": teacher},
+        "mtaps": {"ros__parameters": {"episodes": EPISODES, "trials": TRIALS, "teachers": [teacher_id],
+                                      "conditions": {"live": {"algorithm": algorithm, "teachers": [teacher_id]}}}},
+    }, sort_keys=False))
+    return teacher_id
+
+
+class Recorded:
+    """The runner's observer calls of one trial, as tuples the nodes' messages are compared with."""
+
+    def __init__(self, trial):
+        self.trial, self.steps = trial, []
+
+    def __getattr__(self, name):
+        return lambda trial, *args: None
+
+    def action(self, trial, episode, step, state, action, present):
+        if trial == self.trial:
+            self.steps.append(["action", episode, step, state, action, present])
+
+    def feedback(self, trial, teacher_id, episode, step, state, action, value):
+        if trial == self.trial:
+            self.steps.append(["feedback", teacher_id, episode, step, state, action, value])
+
+    def transition(self, trial, episode, step, state, action, reward, next_state, done, truncated, present):
+        if trial == self.trial:
+            self.steps.append(["transition", episode, step, state, action, reward, next_state, done, truncated])
+
+
+@pytest.fixture
+def ros_in_process(ros_env, monkeypatch):
+    """rclpy initialised in this process (the default context, which the nodes use) on the test's domain,
+    shut down after the test."""
+    for key in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR"):
+        monkeypatch.setenv(key, ros_env[key])
+    yield lambda args: rclpy.init(args=args)
+    rclpy.try_shutdown()
+
+
+def env_info(env):
+    """The EnvInfo env_node publishes at start."""
+    grid = env.grid
+    return EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols, start_state=grid.start,
+                   num_actions=grid.num_actions, max_moves=env.p["max_moves"], gamma=env.p["gamma"],
+                   true_q=true_q(grid, env.p["gamma"]).ravel().tolist())
+
+
+def env_state(env):
+    """The EnvState env_node publishes after a step: RUNNING at the step it waits for, or FINISHED."""
+    if env.finished_at is None:
+        return EnvState(phase=EnvState.RUNNING, episode=env.episode, step=env.step, state=env.state,
+                        episodes=env.p["episodes"])
+    return EnvState(phase=EnvState.FINISHED, episode=env.last.episode, step=env.last.step,
+                    state=env.last.next_state, episodes=env.p["episodes"])
+
+
+def drive_session(env, oracle, learner):
+    """A lockstep session through the three nodes' callbacks, each message handed on as DDS would deliver it;
+    returns the same tuples as Recorded."""
+    seen = []
+    oracle.on_env_info(env_info(env))
+    arrive = convert.teacher_event(oracle.teacher_id, TeacherEvent.ARRIVE, oracle.join_episode, oracle.presence.stamp(),
+                                   leave_episode=max(oracle.leave_episode, 0), description=oracle.describe())
+    env.on_teacher_event(arrive)
+    learner.on_teacher_event(arrive)
+    learner.on_env_info(env_info(env))
+    learner.on_env_state(env_state(env))
+
+    def started():      # the learner's poll timer, which starts it once its endpoints matched the env's
+        learner.on_poll()
+        return learner.turn is not None
+    wait_for(started, 5.0, message="the learner's first Action")
+    while not learner.finished:
+        turn, present = learner.turn, learner.learner.present_teachers()
+        action = Action(episode=turn.episode, step=turn.step, state=turn.state, action=turn.action,
+                        present_teachers=present)
+        seen.append(["action", turn.episode, turn.step, turn.state, turn.action, present])
+        env.on_action(action)
+        if oracle.teacher_id in present:
+            oracle.episode, oracle.step = turn.episode, turn.step   # what TeacherNode.on_action sets for respond()
+            value = int(oracle.respond(turn.state, turn.action))
+            seen.append(["feedback", oracle.teacher_id, turn.episode, turn.step, turn.state, turn.action, value])
+            feedback = Feedback(teacher_id=oracle.teacher_id, episode=turn.episode, step=turn.step, state=turn.state,
+                                action=turn.action, value=value)
+            env.on_feedback(feedback)
+            learner.on_feedback(feedback)
+        moved = env.last
+        assert (moved.episode, moved.step) == (turn.episode, turn.step), "the env did not step on the Action"
+        seen.append(["transition", moved.episode, moved.step, moved.state, moved.action, moved.reward,
+                     moved.next_state, moved.done, moved.truncated])
+        learner.on_transition(moved)
+        learner.on_env_state(env_state(env))
+    assert env.finished_at is not None, "the learner finished before the env"
+    return seen
+
+
+@pytest.mark.parametrize("algorithm, teacher, trial", [
+    ("dm_taps", {"id": "biased_right", "model": "biased", "prefer": "right", "likelihood": 0.8, "accuracy": 0.9,
+                 "join_episode": 2, "leave_episode": 8}, 1),
+    ("plain", {"id": "perfect", "model": "perfect", "likelihood": 0.6, "accuracy": 0.8}, 3),
+])
+def test_learner_env_and_oracle_callbacks_step_as_the_runner(tmp_path, ros_in_process, algorithm, teacher, trial):
+    path = tmp_path / "session.yaml"
+    teacher_id = session_config(path, algorithm, dict(teacher), trial)
+    config = load_config(path)
+    ros_in_process(["--ros-args", "--params-file", str(path), "-r", f"oracle_teacher:__node:={teacher_id}"])
+    env, oracle, learner = EnvNode(str(path)), OracleTeacher(str(path)), LearnerNode(str(path))
+    try:
+        assert oracle.teacher_id == teacher_id
+        live = drive_session(env, oracle, learner)
+    finally:
+        for node in (learner, oracle, env):
+            node.destroy_node()
+    assert not learner.refusals.counts and not env.refusals.counts, "every message was accepted"
+    recorded = Recorded(trial)
+    result = run_condition(config, "live", trial_ids=range(TRIALS), observer=recorded)
+    assert len(live) == len(recorded.steps)
+    for index, (node_step, runner_step) in enumerate(zip(live, recorded.steps)):
+        assert node_step == runner_step, f"message {index}: the nodes give {node_step}, the runner {runner_step}"
+    transitions = [step for step in live if step[0] == "transition"]
+    assert sum(step[7] for step in transitions) + sum(step[8] for step in transitions) == EPISODES
+    assert any(step[7] for step in transitions) and any(step[8] for step in transitions), "both ends: done, truncated"
+    assert {step[-1] for step in live if step[0] == "feedback"} == {-1, 0, 1}, "the oracle's answers: all kinds"
+    rewards = np.zeros(EPISODES)
+    for step in transitions:
+        rewards[step[1]] += step[5]
+    np.testing.assert_array_equal(rewards, result.rewards[trial])
+    np.testing.assert_array_equal([learner.rewards[episode] for episode in range(EPISODES)], result.rewards[trial])
