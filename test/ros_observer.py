@@ -1,5 +1,7 @@
 """A test's own view of the /mtaps topics: the session's observer node in a child process of its own on the
-test's DDS domain, writing what it saw to a JSON file that the test reads (the same fields as SessionLog).
+test's DDS domain, appending what it saw to a JSON-lines file that the test reads (the same fields as
+SessionLog). Append-only, and read from where the last read stopped: rewriting and re-parsing the whole log
+(statuses carry every table) every 50 ms cost more CPU than the session under test as it grew.
 
 A child process, not a thread of pytest: with an observer participant inside the pytest process, other
 subscribers (the human teacher) stopped receiving transitions after a few steps; as a separate process,
@@ -18,23 +20,37 @@ WRITE_PERIOD_S = 0.05
 
 
 class ObservedLog:
-    """SessionLog's lists and latest status, and the publishers each subscription is matched with, read from
-    the observer's file on every access."""
+    """SessionLog's lists and latest status, and the publishers each subscription is matched with, as read
+    so far from the observer's file: each access reads only the lines appended since the last."""
+
+    LISTS = ("transitions", "feedback", "events", "statuses")
 
     def __init__(self, path):
         self.path = Path(path)
+        self.offset = 0
+        self.seen = {name: [] for name in self.LISTS}
+        self.seen["matched"] = {}
 
-    def data(self):
-        try:
-            return json.loads(self.path.read_text())
-        except (OSError, ValueError):
-            return {}
+    def read(self):
+        with open(self.path, "rb") as stream:
+            stream.seek(self.offset)
+            text = stream.read()
+        complete = text[:text.rfind(b"\n") + 1]            # a line being written is read next time
+        self.offset += len(complete)
+        for line in complete.splitlines():
+            name, value = json.loads(line)
+            if name == "matched":
+                self.seen["matched"] = value
+            else:
+                self.seen[name].append(value)
 
     def __getattr__(self, name):
-        if name in ("transitions", "feedback", "events", "statuses"):
-            return self.data().get(name, [])
+        if name in self.LISTS:
+            self.read()
+            return list(self.seen[name])
         if name == "matched":       # topic -> publishers matched to the observer's subscription on it
-            return self.data().get(name, {})
+            self.read()
+            return dict(self.seen["matched"])
         raise AttributeError(name)
 
     @property
@@ -45,7 +61,7 @@ class ObservedLog:
 
 @contextlib.contextmanager
 def observing(ros_env, tmp_dir=None):
-    out = Path(tmp_dir or ros_env["ROS_LOG_DIR"]) / "observed.json"
+    out = Path(tmp_dir or ros_env["ROS_LOG_DIR"]) / "observed.jsonl"
     child = subprocess.Popen([VENV / "bin" / "python", __file__, out], env=ros_env, stdin=subprocess.DEVNULL,
                              start_new_session=True)
     try:
@@ -77,19 +93,23 @@ def main(out):
     node = SessionObserver(log)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    written, next_write = None, 0.0
-    while not stop.requested:
-        executor.spin_once(timeout_sec=WRITE_PERIOD_S)
-        node.drain()
-        if time.monotonic() >= next_write:
+    written = dict.fromkeys(ObservedLog.LISTS, 0)
+    matched_written, next_write = None, 0.0
+    with open(out, "a") as stream:
+        while not stop.requested:
+            executor.spin_once(timeout_sec=WRITE_PERIOD_S)
+            node.drain()
+            if time.monotonic() < next_write:
+                continue
+            for name in ObservedLog.LISTS:
+                rows = getattr(log, name)
+                stream.writelines(json.dumps([name, row]) + "\n" for row in rows[written[name]:])
+                written[name] = len(rows)
             matched = {sub.topic_name: sub.get_publisher_count() for sub in node.subscriptions}
-            text = json.dumps({"transitions": log.transitions, "feedback": log.feedback, "events": log.events,
-                               "statuses": log.statuses, "matched": matched})
-            if text != written:
-                partial = Path(f"{out}.partial")
-                partial.write_text(text)
-                partial.replace(out)
-                written = text
+            if matched != matched_written:
+                stream.write(json.dumps(["matched", matched]) + "\n")
+                matched_written = matched
+            stream.flush()
             next_write = time.monotonic() + WRITE_PERIOD_S
     node.destroy_node()
     rclpy.try_shutdown()
