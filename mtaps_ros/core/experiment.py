@@ -45,14 +45,22 @@ def switch_episode(config, episodes):
 
 
 def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=None, observer=None,
-                  progress=None):
+                  progress=None, backend="numpy"):
     """Run one condition over `trial_ids` (default: range(config.trials)) as one batch.
 
     `observer` gets the calls of docs/DESIGN.md (env_info, teacher_event, action, feedback, transition,
-    learner_status) with each call's trial id; `progress` is an optional tqdm bar advanced per episode."""
+    learner_status) with each call's trial id; `progress` is an optional tqdm bar advanced per episode.
+    `backend`: one of BACKENDS (see use_compiled_backend)."""
     trial_ids = tuple(range(config.trials) if trial_ids is None else trial_ids)
     episodes = config.episodes if episodes is None else episodes
     seed = config.shared.seed if seed is None else seed
+    if use_compiled_backend(backend, observer):
+        from mtaps_ros.core.kernel import run_condition_compiled
+        result = run_condition_compiled(config, condition_name, trial_ids, episodes, seed, progress)
+        if result is not None:
+            return result
+        if progress is not None:
+            progress.reset()
     condition = config.conditions[condition_name]
     grid, gamma, max_moves = config.load_grid(), config.shared.gamma, config.shared.max_moves
     q_star = true_q(grid, gamma)
@@ -125,6 +133,20 @@ def run_condition(config, condition_name, trial_ids=None, episodes=None, seed=No
         if progress is not None:
             progress.update(1)
     return ConditionResult(condition_name, trial_ids, rewards, q_diff, steps)
+
+
+# --- backend dispatch (core/kernel.py is the compiled backend; this module's loop is its reference) -------
+BACKENDS = ("numpy", "numba")
+
+
+def use_compiled_backend(backend, observer):
+    """Whether run_condition() runs on core/kernel.py: `numba` without an observer (an observer needs every
+    step's calls). Its results are the numpy path's, bit for bit; a condition the kernel cannot decide
+    (core/kernel.py's docstring) is run again here."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+    return backend == "numba" and observer is None
+# --- end of backend dispatch -----------------------------------------------------------------------------
 
 
 def step_draws(streams, models, present, episode, max_moves, theta, num_actions):
