@@ -19,6 +19,10 @@ def configure(parser):
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--record", type=Path, metavar="DIR",
                         help="also write one bag per condition and trial, DIR/CONDITION/trial_NNN (mtaps score)")
+    from mtaps_ros.core.experiment import BACKENDS
+    parser.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0],
+                        help="the runner's loop: numpy (the reference) or numba (compiled, bit-identical results; "
+                             "--record always runs numpy)")
 
 
 def _run_one(job):
@@ -28,7 +32,7 @@ def _run_one(job):
     from tqdm import tqdm
 
     from mtaps_ros.core.experiment import run_condition
-    config, name, trials, episodes, seed, position, quiet, record = job
+    config, name, trials, episodes, seed, position, quiet, record, backend = job
     if record is None:
         recorder = nullcontext()
     else:
@@ -37,7 +41,7 @@ def _run_one(job):
     with tqdm(total=episodes, desc=f"{name:>8}", position=position, leave=True, disable=quiet,
               file=sys.stderr) as bar, recorder as observer:
         return run_condition(config, name, trial_ids=range(trials), episodes=episodes, seed=seed,
-                             observer=observer, progress=bar)
+                             observer=observer, progress=bar, backend=backend)
 
 
 def run(args):
@@ -71,7 +75,7 @@ def run(args):
     if args.record is not None and args.record.exists() and any(args.record.iterdir()):
         print(f"mtaps experiment: --record {args.record} is not empty; bags are never overwritten", file=sys.stderr)
         return 2
-    jobs = [(config, name, trials, episodes, seed, position, args.quiet, args.record)
+    jobs = [(config, name, trials, episodes, seed, position, args.quiet, args.record, args.backend)
             for position, name in enumerate(names)]
     if args.jobs > 1 and len(jobs) > 1:
         import multiprocessing

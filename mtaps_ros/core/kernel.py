@@ -14,12 +14,13 @@ import math
 import numba
 import numpy as np
 
-from mtaps_ros.core.experiment import Q_DIFF_EPISODES, ConditionResult, teacher_schedule
-from mtaps_ros.core.gridworld import q_difference, true_q
+from mtaps_ros.core.experiment import ConditionResult, teacher_schedule
+from mtaps_ros.core.gridworld import true_q
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
 from mtaps_ros.core.rng import GOLDEN_GAMMA, MIX_1, MIX_2, TO_UNIT, UniformStreams
 from mtaps_ros.core.teachers import TeacherModel
 
+PAIRWISE_BLOCK = 128    # numpy's PW_BLOCKSIZE: the longest run its pairwise sum adds without splitting
 AMBIGUITY = 1e-12       # |cumulative pi - u_pick| below which the two exps could choose differently
 TINY_TOTAL = 1e-250     # a policy total this small may be 0 by one exp and not by the other
 
@@ -48,6 +49,33 @@ def _feedback_factor(delta, confidence, logit):
     x = delta * logit
     e = math.exp(-abs(x))
     return 1.0 / (1.0 + e) if x >= 0 else e / (1.0 + e)
+
+
+@numba.njit(cache=True)
+def _pairwise_sum(values, start, count):
+    """numpy's pairwise summation of values[start:start + count] (what np.sum and np.mean add a contiguous
+    axis with), in its order: under 8 one by one, up to PAIRWISE_BLOCK in 8 interleaved partial sums, longer
+    runs split in two."""
+    if count < 8:
+        total = 0.0
+        for i in range(start, start + count):
+            total += values[i]
+        return total
+    if count <= PAIRWISE_BLOCK:
+        partial = values[start:start + 8].copy()
+        i = 8
+        while i < count - count % 8:
+            for j in range(8):
+                partial[j] += values[start + i + j]
+            i += 8
+        total = ((partial[0] + partial[1]) + (partial[2] + partial[3])) + ((partial[4] + partial[5])
+                                                                            + (partial[6] + partial[7]))
+        for k in range(i, count):
+            total += values[start + k]
+        return total
+    half = count // 2
+    half -= half % 8
+    return _pairwise_sum(values, start, half) + _pairwise_sum(values, start + half, count - half)
 
 
 @numba.njit(cache=True)
@@ -95,14 +123,16 @@ def _shaped_pick(acting_q, f_stack, gates, fallback_f, row, entry0, num_actions,
 def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feedback_rows, count_rows,
                  acting_q, f_stack, gates, fallback_f, q_stack, counts, next_state, reward, bootstrap, continues,
                  start, num_states, num_actions, max_moves, theta, tau, confidence, logit, learning_rate,
-                 records, seen_next, seen_reward, seen_bootstrap, rewards, steps, q_history):
+                 records, seen_next, seen_reward, seen_bootstrap, live_entries, q_star_live, rewards, steps, q_diff):
     """Episodes first .. first + count of every batch row, tables updated in place (rows are independent,
-    so row by row). Columns first.. of rewards/steps (B, episodes) and q_history[episode % its length]
-    (B, S * A: the acting Q at the episode's end) are filled. Returns False, with the tables part-updated, at a step it cannot decide."""
+    so row by row). Columns first.. of rewards, steps and q_diff (B, episodes) are filled: q_diff as
+    gridworld.q_difference() of the acting Q at the episode's end (live_entries: the s * A + a of the
+    non-terminal states, q_star_live: Q* there). Returns False, with the tables part-updated, at a step it cannot decide."""
     batch, teachers = keys.shape[1], teacher_streams.shape[0]
     table = num_states * num_actions
     weights, product = np.empty(num_actions), np.empty(num_actions)
     teacher_keys = np.empty(teachers, dtype=np.uint64)
+    squared_errors = np.empty(len(live_entries))
     for row in range(batch):
         for e in range(count):
             episode = np.uint64(first + e)
@@ -143,7 +173,10 @@ def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feed
                     break
                 state = after
             rewards[row, first + e], steps[row, first + e] = total, taken
-            q_history[(first + e) % q_history.shape[0], row] = acting_q[row * table:(row + 1) * table]
+            for i in range(len(live_entries)):
+                error = acting_q[row * table + live_entries[i]] - q_star_live[i]
+                squared_errors[i] = error * error
+            q_diff[row, first + e] = _pairwise_sum(squared_errors, 0, len(live_entries)) / len(live_entries)
     return True
 
 
@@ -190,15 +223,15 @@ def run_condition_compiled(config, condition_name, trial_ids, episodes, seed, pr
                  bootstrap=gamma * ~grid.terminal, continues=~grid.terminal, start=grid.start,
                  num_states=grid.num_states, num_actions=grid.num_actions, max_moves=max_moves, theta=params.theta,
                  tau=params.tau, confidence=params.confidence, logit=logit, learning_rate=params.learning_rate)
+    live = ~grid.terminal
+    world.update(live_entries=np.flatnonzero(np.repeat(live, grid.num_actions)), q_star_live=q_star[live].ravel())
     rewards, q_diff = np.zeros((batch, episodes)), np.zeros((batch, episodes))
     steps = np.zeros((batch, episodes), dtype=np.int64)
-    window = min(episodes, Q_DIFF_EPISODES)
     table = grid.num_states * grid.num_actions
-    q_history = np.empty((window, batch, table))
     episode = 0
     while episode < episodes:
         learner.begin_episode(episode)
-        stop = segment_end(learner, episode, episodes, window)
+        stop = segment_end(learner, episode, episodes)
         present = learner.present_teachers()
         done = run_episodes(
             episode, stop - episode, streams.keys,
@@ -206,25 +239,21 @@ def run_condition_compiled(config, condition_name, trial_ids, episodes, seed, pr
             np.array([[models[t].feedback_probability(e) for e in range(episode, stop)] for t in present]
                      ).reshape(len(present), stop - episode),
             np.array([models[t].positive_probability.ravel() for t in present]).reshape(len(present), table),
-            **learner_tables(learner), **world, rewards=rewards, steps=steps, q_history=q_history)
+            **learner_tables(learner), **world, rewards=rewards, steps=steps, q_diff=q_diff)
         if not done:
             return None
         if stop - 1 > episode:
             learner.begin_episode(stop - 1)
-        if stop % window == 0 or stop == episodes:
-            first = (stop - 1) - (stop - 1) % window
-            q_diff[:, first:stop] = q_difference(q_history[:stop - first].reshape(-1, batch, *q_star.shape),
-                                                 q_star, grid).T
         if progress is not None:
             progress.update(stop - episode)
         episode = stop
     return ConditionResult(condition_name, tuple(trial_ids), rewards, q_diff, steps)
 
 
-def segment_end(learner, episode, episodes, window):
-    """The end of the episodes one kernel call runs from `episode`: the next teacher event, the end of the
-    Q-difference window, or the next episode when `present_weight: gate` re-judges teachers every episode."""
+def segment_end(learner, episode, episodes):
+    """The end of the episodes one kernel call runs from `episode`: the next teacher event, or the next
+    episode when `present_weight: gate` re-judges teachers every episode."""
     if learner.params.present_weight == "gate" and learner.params.algorithm == "dm_taps":
         return episode + 1
     due = [event[0] for event in learner.pending]
-    return min([episodes, episode - episode % window + window, *due])
+    return min([episodes, *due])
