@@ -10,10 +10,13 @@ last ulp, so pi can too. That changes an action only when u_pick lies within an 
 pi. A step whose u_pick lies within AMBIGUITY of one is not decided by the kernel: the condition is run
 again by the numpy path (none did in the runs measured, bench/experiment.py), so every result is numpy's."""
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numba
 import numpy as np
 
+from mtaps_ros.core.config import Config
 from mtaps_ros.core.experiment import ConditionResult, teacher_schedule
 from mtaps_ros.core.gridworld import true_q
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
@@ -52,37 +55,61 @@ def _feedback_factor(delta, confidence, logit):
 
 
 @numba.njit(cache=True)
-def _pairwise_sum(values, start, count):
-    """numpy's pairwise summation of values[start:start + count] (what np.sum and np.mean add a contiguous
-    axis with), in its order: under 8 one by one, up to PAIRWISE_BLOCK in 8 interleaved partial sums, longer
-    runs split in two."""
+def _block_sum(values, start, count):
+    """numpy's sum of a run of at most PAIRWISE_BLOCK values: under 8 one by one, else in 8 interleaved
+    partial sums, combined as a tree, the rest added one by one."""
     if count < 8:
         total = 0.0
         for i in range(start, start + count):
             total += values[i]
         return total
-    if count <= PAIRWISE_BLOCK:
-        partial = values[start:start + 8].copy()
-        i = 8
-        while i < count - count % 8:
-            for j in range(8):
-                partial[j] += values[start + i + j]
-            i += 8
-        total = ((partial[0] + partial[1]) + (partial[2] + partial[3])) + ((partial[4] + partial[5])
-                                                                            + (partial[6] + partial[7]))
-        for k in range(i, count):
-            total += values[start + k]
-        return total
-    half = count // 2
-    half -= half % 8
-    return _pairwise_sum(values, start, half) + _pairwise_sum(values, start + half, count - half)
+    partial = values[start:start + 8].copy()
+    i = 8
+    while i < count - count % 8:
+        for j in range(8):
+            partial[j] += values[start + i + j]
+        i += 8
+    total = ((partial[0] + partial[1]) + (partial[2] + partial[3])) + ((partial[4] + partial[5])
+                                                                        + (partial[6] + partial[7]))
+    for k in range(i, count):
+        total += values[start + k]
+    return total
+
+
+@numba.njit(cache=True)
+def _pairwise_sum(values, start, count):
+    """numpy's pairwise summation of values[start:start + count] (what np.sum and np.mean add a contiguous
+    axis with), in its order: runs longer than PAIRWISE_BLOCK split in two (the first half a multiple of 8),
+    each half summed so, then added. Written with an explicit stack (numba's cache and recursion do not mix)."""
+    starts, counts = np.empty(64, dtype=np.int64), np.empty(64, dtype=np.int64)
+    stages, lefts = np.zeros(64, dtype=np.int64), np.empty(64)
+    top, value = 0, 0.0
+    starts[0], counts[0], stages[0] = start, count, 0
+    while top >= 0:
+        first, size = starts[top], counts[top]
+        half = size // 2 - (size // 2) % 8
+        if size <= PAIRWISE_BLOCK:
+            value = _block_sum(values, first, size)
+            top -= 1
+        elif stages[top] == 0:      # sum the first half
+            stages[top] = 1
+            top += 1
+            starts[top], counts[top], stages[top] = first, half, 0
+        elif stages[top] == 1:      # first half summed into value: sum the second
+            lefts[top], stages[top] = value, 2
+            top += 1
+            starts[top], counts[top], stages[top] = first + half, size - half, 0
+        else:
+            value = lefts[top] + value
+            top -= 1
+    return value
 
 
 @numba.njit(cache=True)
 def _shaped_pick(acting_q, f_stack, gates, fallback_f, row, entry0, num_actions, tau, confidence, logit,
-                 u_pick, weights, product):
+                 u_pick, ambiguity, weights, product):
     """core.policy.shaped_policy then greedy_pick at one cell (flat entries entry0 .. entry0 + A): the
-    action, or -1 when u_pick is too close to a cumulative pi to decide it (module docstring)."""
+    action, or -1 when u_pick is within `ambiguity` of a cumulative pi (module docstring)."""
     top = acting_q[entry0]
     for a in range(1, num_actions):
         top = max(top, acting_q[entry0 + a])
@@ -113,7 +140,7 @@ def _shaped_pick(acting_q, f_stack, gates, fallback_f, row, entry0, num_actions,
     cumulative, below = 0.0, 0
     for a in range(num_actions):
         cumulative += product[a] / total
-        if a < num_actions - 1 and abs(cumulative - u_pick) < AMBIGUITY:
+        if a < num_actions - 1 and abs(cumulative - u_pick) < ambiguity:
             return -1
         below += cumulative <= u_pick
     return min(below, num_actions - 1)
@@ -122,7 +149,7 @@ def _shaped_pick(acting_q, f_stack, gates, fallback_f, row, entry0, num_actions,
 @numba.njit(cache=True)
 def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feedback_rows, count_rows,
                  acting_q, f_stack, gates, fallback_f, q_stack, counts, next_state, reward, bootstrap, continues,
-                 start, num_states, num_actions, max_moves, theta, tau, confidence, logit, learning_rate,
+                 start, num_states, num_actions, max_moves, theta, tau, confidence, logit, learning_rate, ambiguity,
                  records, seen_next, seen_reward, seen_bootstrap, live_entries, q_star_live, rewards, steps, q_diff):
     """Episodes first .. first + count of every batch row, tables updated in place (rows are independent,
     so row by row). Columns first.. of rewards, steps and q_diff (B, episodes) are filled: q_diff as
@@ -147,7 +174,8 @@ def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feed
                     action = min(int(u_pick * num_actions), num_actions - 1)
                 else:
                     action = _shaped_pick(acting_q, f_stack, gates, fallback_f, row, cell * num_actions,
-                                          num_actions, tau, confidence, logit, u_pick, weights, product)
+                                          num_actions, tau, confidence, logit, u_pick, ambiguity, weights,
+                                          product)
                     if action < 0:
                         return False
                 entry, move = cell * num_actions + action, state * num_actions + action
@@ -180,14 +208,14 @@ def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feed
     return True
 
 
-def flat(array):
+def flat(array: np.ndarray) -> np.ndarray:
     """A 1-D view of a contiguous array (never a copy: the kernel must write into the Learner's tables)."""
     view = array.view()
     view.shape = (-1,)
     return view
 
 
-def learner_tables(learner):
+def learner_tables(learner: Learner) -> dict[str, Any]:
     """The Learner's tables as the kernel indexes them, all views of its own memory: the stacked views that
     Learner._refresh_views() makes for its per-step calls, remade after every teacher event."""
     slots = len(learner.teachers)
@@ -207,7 +235,8 @@ def learner_tables(learner):
         seen_bootstrap=learner._seen_bootstrap)
 
 
-def run_condition_compiled(config, condition_name, trial_ids, episodes, seed, progress=None):
+def run_condition_compiled(config: Config, condition_name: str, trial_ids: Sequence[int], episodes: int, seed: int,
+                           progress: Any = None) -> ConditionResult | None:
     """run_condition() without an observer, its episodes run by run_episodes(); None when a step could not
     be decided (the caller then runs the numpy path)."""
     condition = config.conditions[condition_name]
@@ -222,7 +251,8 @@ def run_condition_compiled(config, condition_name, trial_ids, episodes, seed, pr
     world = dict(next_state=grid.next_state.ravel(), reward=grid.reward.ravel(),
                  bootstrap=gamma * ~grid.terminal, continues=~grid.terminal, start=grid.start,
                  num_states=grid.num_states, num_actions=grid.num_actions, max_moves=max_moves, theta=params.theta,
-                 tau=params.tau, confidence=params.confidence, logit=logit, learning_rate=params.learning_rate)
+                 tau=params.tau, confidence=params.confidence, logit=logit, learning_rate=params.learning_rate,
+                 ambiguity=AMBIGUITY)
     live = ~grid.terminal
     world.update(live_entries=np.flatnonzero(np.repeat(live, grid.num_actions)), q_star_live=q_star[live].ravel())
     rewards, q_diff = np.zeros((batch, episodes)), np.zeros((batch, episodes))
@@ -250,7 +280,7 @@ def run_condition_compiled(config, condition_name, trial_ids, episodes, seed, pr
     return ConditionResult(condition_name, tuple(trial_ids), rewards, q_diff, steps)
 
 
-def segment_end(learner, episode, episodes):
+def segment_end(learner: Learner, episode: int, episodes: int) -> int:
     """The end of the episodes one kernel call runs from `episode`: the next teacher event, or the next
     episode when `present_weight: gate` re-judges teachers every episode."""
     if learner.params.present_weight == "gate" and learner.params.algorithm == "dm_taps":
