@@ -10,12 +10,10 @@ Each is timed --rounds times, round-robin (the machine is shared), and its best 
 moves taken / seconds. Checked: the numba runner's results equal the numpy runner's bit for bit; the
 baselines draw other numbers, so their mean cumulative reward and final Q-difference are compared with
 the runner's (within 4 standard errors). Also the wall time of `mtaps experiment` on three Figure 2 panels
-per backend, and (--cold) numba's compile times with an empty cache, in a fresh process.
+per backend (fresh processes, twice each, alternating), and (--cold) numba's compile times with an empty cache, in a fresh process.
 
 Usage: .venv/bin/python bench/experiment.py [--config FILE] [--rounds N] [--skip-panels] [--cold]"""
 import argparse
-import contextlib
-import io
 import json
 import os
 import subprocess
@@ -92,17 +90,14 @@ def agreement(results):
 
 
 def time_panels(panels, backend):
-    """Wall time of `mtaps experiment` on each panel at full size (--jobs 2), in this process."""
-    from mtaps_ros.cli import experiment as experiment_cli
-    parser = argparse.ArgumentParser()
-    experiment_cli.configure(parser)
-    with tempfile.TemporaryDirectory() as out, contextlib.redirect_stdout(io.StringIO()):
+    """Wall time of `mtaps experiment` on each panel at full size (--jobs 2), each a fresh process as a user
+    runs it (numba's import and cache load included)."""
+    mtaps = Path(sys.prefix) / "bin" / "mtaps"
+    with tempfile.TemporaryDirectory() as out:
         started = time.perf_counter()
         for panel in panels:
-            args = parser.parse_args([str(EXPERIMENTS / f"{panel}.yaml"), "--out", f"{out}/{panel}", "--jobs", "2",
-                                      "--quiet", "--backend", backend])
-            if experiment_cli.run(args) != 0:
-                raise SystemExit(f"panel {panel} failed")
+            subprocess.run([str(mtaps), "experiment", str(EXPERIMENTS / f"{panel}.yaml"), "--out", f"{out}/{panel}",
+                            "--jobs", "2", "--quiet", "--backend", backend], check=True, capture_output=True)
         return time.perf_counter() - started
 
 
@@ -165,9 +160,12 @@ def main(argv=None):
     print(f"baselines against the runner (other random numbers): {'all agree' if agree else 'SOME DIFFER'}")
     print("\n".join(lines))
     if not args.skip_panels:
-        for backend in ("numpy", "numba"):
-            seconds = time_panels(("fig2a", "fig2b", "fig2c"), backend)
-            print(f"mtaps experiment fig2a+fig2b+fig2c (40 trials, --jobs 2, --backend {backend}): {seconds:.1f} s")
+        panels = {backend: [] for backend in ("numpy", "numba", "numpy", "numba")}
+        for backend in ("numpy", "numba", "numpy", "numba"):
+            panels[backend].append(time_panels(("fig2a", "fig2b", "fig2c"), backend))
+        for backend, seconds in panels.items():
+            print(f"mtaps experiment fig2a, fig2b, fig2c (40 trials, --jobs 2, --backend {backend}, fresh processes): "
+                  f"{' and '.join(f'{s:.1f}' for s in seconds)} s")
     return 0 if identical else 1
 
 
