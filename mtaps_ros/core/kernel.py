@@ -28,7 +28,7 @@ AMBIGUITY = 1e-12       # |cumulative pi - u_pick| below which the two exps coul
 TINY_TOTAL = 1e-250     # a policy total this small may be 0 by one exp and not by the other
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _mix(z):
     """core.rng._mix on one uint64."""
     z = (z ^ (z >> np.uint64(30))) * MIX_1
@@ -36,14 +36,14 @@ def _mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _uniform(episode_key, index):
     """Value `index` of an episode's block: core.rng._uniforms of one key and counter."""
     bits = _mix(episode_key + np.uint64(index + 1) * GOLDEN_GAMMA)
     return float(bits >> np.uint64(11)) * TO_UNIT
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _feedback_factor(delta, confidence, logit):
     """core.policy.feedback_policy of one delta."""
     if confidence >= 1.0 or confidence <= 0.0:
@@ -54,7 +54,7 @@ def _feedback_factor(delta, confidence, logit):
     return 1.0 / (1.0 + e) if x >= 0 else e / (1.0 + e)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _block_sum(values, start, count):
     """numpy's sum of a run of at most PAIRWISE_BLOCK values: under 8 one by one, else in 8 interleaved
     partial sums, combined as a tree, the rest added one by one."""
@@ -76,7 +76,7 @@ def _block_sum(values, start, count):
     return total
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _pairwise_sum(values, start, count):
     """numpy's pairwise summation of values[start:start + count] (what np.sum and np.mean add a contiguous
     axis with), in its order: runs longer than PAIRWISE_BLOCK split in two (the first half a multiple of 8),
@@ -105,7 +105,7 @@ def _pairwise_sum(values, start, count):
     return value
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _shaped_pick(acting_q, f_stack, gates, fallback_f, row, entry0, num_actions, tau, confidence, logit,
                  u_pick, ambiguity, weights, product):
     """core.policy.shaped_policy then greedy_pick at one cell (flat entries entry0 .. entry0 + A): the
@@ -146,7 +146,7 @@ def _shaped_pick(acting_q, f_stack, gates, fallback_f, row, entry0, num_actions,
     return min(below, num_actions - 1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feedback_rows, count_rows,
                  acting_q, f_stack, gates, fallback_f, q_stack, counts, next_state, reward, bootstrap, continues,
                  start, num_states, num_actions, max_moves, theta, tau, confidence, logit, learning_rate, ambiguity,
