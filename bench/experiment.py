@@ -41,13 +41,13 @@ def timed(work):
 
 
 def loop_runs(config, plain, compiled):
-    """Per loop, a function running every condition once: -> {condition: (rewards, q_diff, steps)}."""
+    """Per loop, a function running every condition once, from the config (each makes its own tables):
+    -> {condition: (rewards, q_diff, steps)}."""
     shared = config.shared
-    tables = {name: condition_tables(config, condition, config.episodes) for name, condition in config.conditions.items()}
 
     def baseline(loop, as_buffer):
-        return lambda: {name: run_trials(loop, tables[name], condition.learner, config.trials, config.episodes,
-                                         shared.max_moves, shared.seed, as_buffer)
+        return lambda: {name: run_trials(loop, condition_tables(config, condition, config.episodes), condition.learner,
+                                         config.trials, config.episodes, shared.max_moves, shared.seed, as_buffer)
                         for name, condition in config.conditions.items()}
 
     def runner(backend):
@@ -113,7 +113,7 @@ def cold_first_calls(config_path):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--config", type=Path, default=EXPERIMENTS / "fig2a.yaml", help="experiment to measure")
-    parser.add_argument("--rounds", type=int, default=3, help="timed rounds of every loop (best kept)")
+    parser.add_argument("--rounds", type=int, default=5, help="timed rounds of every loop (best kept)")
     parser.add_argument("--skip-panels", action="store_true", help="do not time the three Figure 2 panels")
     parser.add_argument("--cold", action="store_true", help="also measure numba's compile times, empty cache")
     parser.add_argument("--first-calls", action="store_true", help=argparse.SUPPRESS)
@@ -149,7 +149,11 @@ def main(argv=None):
     print(f"runner numba / compiled loop:   {rate['runner numba'] / rate['compiled loop']:6.2f}x   (target >= 0.3x)")
     print(f"runner numpy / plain loop:      {rate['runner numpy'] / rate['plain loop']:6.1f}x")
     print(f"runner numba / runner numpy:    {rate['runner numba'] / rate['runner numpy']:6.1f}x")
-    print(f"runner numba results equal the numpy runner's bit for bit: {identical}")
+    from mtaps_ros.core.kernel import run_condition_compiled
+    handed_over = sum(run_condition_compiled(config, name, range(config.trials), config.episodes,
+                                             config.shared.seed) is None for name in config.conditions)
+    print(f"runner numba results equal the numpy runner's bit for bit: {identical}; conditions the kernel "
+          f"handed to the numpy path (a step it could not decide): {handed_over} of {len(config.conditions)}")
     print(f"first call, one episode (numba {'cache load' if first['runner numba from cache'] else 'compile'}): "
           f"runner numba {first['runner numba']:.2f} s; compiled loop (not cached, compiles) "
           f"{first['compiled loop']:.2f} s")
