@@ -4,13 +4,15 @@ moves and Q-difference):
 - plain loop: bench/plain_loop.py, a plain-Python scalar loop drawing from numpy's Generator, as a
   researcher would write it;
 - compiled loop: the same source compiled by numba (numba's Generator), its compile time reported apart;
+  also timed as "compiled kernel", its tables made once outside the timing (the loop alone);
 - the runner, numpy path (the reference) and numba backend (core/kernel.py), whose first call (a compile,
   or a load from numba's cache) is reported apart.
 Each is timed --rounds times, round-robin (the machine is shared), and its best round kept; env-steps/s =
 moves taken / seconds. Checked: the numba runner's results equal the numpy runner's bit for bit; the
 baselines draw other numbers, so their mean cumulative reward and final Q-difference are compared with
 the runner's (within 4 standard errors). Also the wall time of `mtaps experiment` on three Figure 2 panels
-per backend (fresh processes, twice each, alternating), and (--cold) numba's compile times with an empty cache, in a fresh process.
+per backend (fresh processes, twice each, alternating), and (--cold) numba's compile times with an empty
+cache, in a fresh process.
 
 Usage: .venv/bin/python bench/experiment.py [--config FILE] [--rounds N] [--skip-panels] [--cold]"""
 import argparse
@@ -31,7 +33,7 @@ from mtaps_ros.core.config import config_dir, load_config
 from mtaps_ros.core.experiment import run_condition
 
 EXPERIMENTS = config_dir() / "experiments"
-LOOPS = ("plain loop", "compiled loop", "runner numpy", "runner numba")
+LOOPS = ("plain loop", "compiled loop", "compiled kernel", "runner numpy", "runner numba")
 
 
 def timed(work):
@@ -41,22 +43,28 @@ def timed(work):
 
 
 def loop_runs(config, plain, compiled):
-    """Per loop, a function running every condition once, from the config (each makes its own tables):
-    -> {condition: (rewards, q_diff, steps)}."""
-    shared = config.shared
+    """Per loop, a function running every condition once, from the config (each makes its own tables, but
+    the compiled kernel, whose tables are made once here): -> {condition: (rewards, q_diff, steps)}."""
+    shared, conditions = config.shared, config.conditions
+    made_once = {name: condition_tables(config, condition, config.episodes) for name, condition in conditions.items()}
 
-    def baseline(loop, as_buffer):
-        return lambda: {name: run_trials(loop, condition_tables(config, condition, config.episodes), condition.learner,
-                                         config.trials, config.episodes, shared.max_moves, shared.seed, as_buffer)
-                        for name, condition in config.conditions.items()}
+    def baseline(loop, as_buffer, tables=None):
+        def run():
+            return {name: run_trials(loop, tables[name] if tables else condition_tables(config, condition,
+                                                                                        config.episodes),
+                                     condition.learner, config.trials, config.episodes, shared.max_moves, shared.seed,
+                                     as_buffer)
+                    for name, condition in conditions.items()}
+        return run
 
     def runner(backend):
         def run():
-            results = {name: run_condition(config, name, backend=backend) for name in config.conditions}
+            results = {name: run_condition(config, name, backend=backend) for name in conditions}
             return {name: (r.rewards, r.q_diff, r.steps) for name, r in results.items()}
         return run
     return {"plain loop": baseline(plain, as_list), "compiled loop": baseline(compiled, as_array),
-            "runner numpy": runner("numpy"), "runner numba": runner("numba")}
+            "compiled kernel": baseline(compiled, as_array, made_once), "runner numpy": runner("numpy"),
+            "runner numba": runner("numba")}
 
 
 def first_calls(config, compiled):
@@ -147,6 +155,8 @@ def main(argv=None):
         print(f"{loop:14} {rate[loop]:12,.0f} env-steps/s  ({steps[loop]} moves in {best[loop] * 1e3:8.1f} ms)")
     print(f"runner numba / plain loop:      {rate['runner numba'] / rate['plain loop']:6.1f}x   (target >= 20x)")
     print(f"runner numba / compiled loop:   {rate['runner numba'] / rate['compiled loop']:6.2f}x   (target >= 0.3x)")
+    print(f"runner numba / compiled kernel: {rate['runner numba'] / rate['compiled kernel']:6.2f}x   (the loop "
+          "alone, its tables made once outside the timing)")
     print(f"runner numpy / plain loop:      {rate['runner numpy'] / rate['plain loop']:6.1f}x")
     print(f"runner numba / runner numpy:    {rate['runner numba'] / rate['runner numpy']:6.1f}x")
     from mtaps_ros.core.kernel import run_condition_compiled

@@ -154,7 +154,8 @@ def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feed
     """Episodes first .. first + count of every batch row, tables updated in place (rows are independent,
     so row by row). Columns first.. of rewards, steps and q_diff (B, episodes) are filled: q_diff as
     gridworld.q_difference() of the acting Q at the episode's end (live_entries: the s * A + a of the
-    non-terminal states, q_star_live: Q* there). Returns False, with the tables part-updated, at a step it cannot decide."""
+    non-terminal states, q_star_live: Q* there). Returns False, with the tables part-updated, at a step it
+    cannot decide."""
     batch, teachers = keys.shape[1], teacher_streams.shape[0]
     table = num_states * num_actions
     weights, product = np.empty(num_actions), np.empty(num_actions)
