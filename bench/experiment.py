@@ -8,8 +8,8 @@ moves and Q-difference):
 - the runner, numpy path (the reference) and numba backend (core/kernel.py), whose first call (a compile,
   or a load from numba's cache) is reported apart.
 Each is timed --rounds times, round-robin (the machine is shared), and its best round kept; env-steps/s =
-moves taken / seconds. Checked: the numba runner's results equal the numpy runner's bit for bit; the
-baselines draw other numbers, so their mean cumulative reward and final Q-difference are compared with
+moves taken / CPU seconds of the process (wall seconds in parentheses). Checked: the numba runner's
+results equal the numpy runner's bit for bit; the baselines draw other numbers, so their mean cumulative reward and final Q-difference are compared with
 the runner's (within 4 standard errors). Also the wall time of `mtaps experiment` on three Figure 2 panels
 per backend (fresh processes, twice each, alternating), and (--cold) numba's compile times with an empty
 cache, in a fresh process.
@@ -40,6 +40,14 @@ def timed(work):
     started = time.perf_counter()
     result = work()
     return time.perf_counter() - started, result
+
+
+def cpu_and_wall(work):
+    """(CPU seconds of this process, wall seconds, result): every loop here runs on one thread, so CPU time
+    is its cost, and on this shared machine it varies less than wall time, which waits for other sessions."""
+    cpu_started, wall_started = time.process_time(), time.perf_counter()
+    result = work()
+    return time.process_time() - cpu_started, time.perf_counter() - wall_started, result
 
 
 def loop_runs(config, plain, compiled):
@@ -138,27 +146,33 @@ def main(argv=None):
         print(json.dumps(first))
         return 0
     runs = loop_runs(config, plain, compiled)
-    best = dict.fromkeys(LOOPS, float("inf"))
+    best_cpu, best_wall = dict.fromkeys(LOOPS, float("inf")), dict.fromkeys(LOOPS, float("inf"))
     results = {}
     for _ in range(args.rounds):
         for loop in LOOPS:
-            seconds, results[loop] = timed(runs[loop])
-            best[loop] = min(best[loop], seconds)
+            cpu, wall, results[loop] = cpu_and_wall(runs[loop])
+            best_cpu[loop], best_wall[loop] = min(best_cpu[loop], cpu), min(best_wall[loop], wall)
     steps = {loop: sum(int(r[2].sum()) for r in results[loop].values()) for loop in LOOPS}
-    rate = {loop: steps[loop] / best[loop] for loop in LOOPS}
+    rate = {loop: steps[loop] / best_cpu[loop] for loop in LOOPS}
+    wall_rate = {loop: steps[loop] / best_wall[loop] for loop in LOOPS}
     identical = all(np.array_equal(a, b) for name in config.conditions
                     for a, b in zip(results["runner numpy"][name], results["runner numba"][name]))
     lines, agree = agreement(results)
     print(f"config: {args.config} ({config.trials} trials x {config.episodes} episodes x "
-          f"{len(config.conditions)} conditions), best of {args.rounds} rounds")
+          f"{len(config.conditions)} conditions), best of {args.rounds} rounds; env-steps per CPU second "
+          f"(per wall second)")
     for loop in LOOPS:
-        print(f"{loop:14} {rate[loop]:12,.0f} env-steps/s  ({steps[loop]} moves in {best[loop] * 1e3:8.1f} ms)")
-    print(f"runner numba / plain loop:      {rate['runner numba'] / rate['plain loop']:6.1f}x   (target >= 20x)")
-    print(f"runner numba / compiled loop:   {rate['runner numba'] / rate['compiled loop']:6.2f}x   (target >= 0.3x)")
-    print(f"runner numba / compiled kernel: {rate['runner numba'] / rate['compiled kernel']:6.2f}x   (the loop "
-          "alone, its tables made once outside the timing)")
-    print(f"runner numpy / plain loop:      {rate['runner numpy'] / rate['plain loop']:6.1f}x")
-    print(f"runner numba / runner numpy:    {rate['runner numba'] / rate['runner numpy']:6.1f}x")
+        print(f"{loop:16} {rate[loop]:12,.0f} env-steps/s  ({wall_rate[loop]:12,.0f})  ({steps[loop]} moves in "
+              f"{best_cpu[loop] * 1e3:8.1f} ms CPU)")
+
+    def ratio(top, bottom):
+        return f"{rate[top] / rate[bottom]:6.2f}x  ({wall_rate[top] / wall_rate[bottom]:6.2f}x)"
+    print(f"runner numba / plain loop:      {ratio('runner numba', 'plain loop')}   (target >= 20x)")
+    print(f"runner numba / compiled loop:   {ratio('runner numba', 'compiled loop')}   (target >= 0.3x)")
+    print(f"runner numba / compiled kernel: {ratio('runner numba', 'compiled kernel')}   (the loop alone, its "
+          "tables made once outside the timing)")
+    print(f"runner numpy / plain loop:      {ratio('runner numpy', 'plain loop')}")
+    print(f"runner numba / runner numpy:    {ratio('runner numba', 'runner numpy')}")
     from mtaps_ros.core.kernel import run_condition_compiled
     handed_over = sum(run_condition_compiled(config, name, range(config.trials), config.episodes,
                                              config.shared.seed) is None for name in config.conditions)
