@@ -10,9 +10,9 @@ moves and Q-difference):
 Each is timed --rounds times, round-robin (the machine is shared), and its best round kept; env-steps/s =
 moves taken / CPU seconds of the process (wall seconds in parentheses). Checked: the numba runner's
 results equal the numpy runner's bit for bit; the baselines draw other numbers, so their mean cumulative
-reward and final Q-difference are compared with the runner's (within 4 standard errors). Also the wall time of `mtaps experiment` on three Figure 2 panels
-per backend (fresh processes, twice each, alternating), and (--cold) numba's compile times with an empty
-cache, in a fresh process.
+reward and final Q-difference are compared with the runner's (within 4 standard errors). Also the wall
+time of `mtaps experiment` on three Figure 2 panels per backend (fresh processes, twice each, alternating),
+and (--cold) numba's compile times with an empty cache, in a fresh process.
 
 Usage: .venv/bin/python bench/experiment.py [--config FILE] [--rounds N] [--skip-panels] [--cold]"""
 import argparse
