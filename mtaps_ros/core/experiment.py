@@ -71,15 +71,24 @@ def batch_run(config: Config, condition: Condition, trial_ids: tuple, seed: int)
 
 def run_condition(config: Config, condition_name: str, trial_ids: Iterable[int] | None = None,
                   episodes: int | None = None, seed: int | None = None, observer: Any = None,
-                  progress: Any = None) -> ConditionResult:
+                  progress: Any = None, backend: str = "numpy") -> ConditionResult:
     """Run one condition over `trial_ids` (default: range(config.trials)) as one batch.
 
     `observer` gets the calls of docs/DESIGN.md (env_info, teacher_event, action, feedback, transition,
-    learner_status) with each call's trial id; `progress` is an optional tqdm bar advanced per episode."""
+    learner_status) with each call's trial id; `progress` is an optional tqdm bar advanced per episode.
+    `backend`: one of BACKENDS (see use_compiled_backend)."""
     trial_ids = tuple(range(config.trials) if trial_ids is None else trial_ids)
     episodes = config.episodes if episodes is None else episodes
+    seed = config.shared.seed if seed is None else seed
+    if use_compiled_backend(backend, observer):
+        from mtaps_ros.core.kernel import run_condition_compiled
+        compiled = run_condition_compiled(config, condition_name, trial_ids, episodes, seed, progress)
+        if compiled is not None:
+            return compiled
+        if progress is not None:
+            progress.reset()
     condition = config.conditions[condition_name]
-    run = batch_run(config, condition, trial_ids, config.shared.seed if seed is None else seed)
+    run = batch_run(config, condition, trial_ids, seed)
     schedule = teacher_schedule(config, condition, episodes)
     for teacher_id, join, leave in schedule:
         run.learner.arrive(teacher_id, join, leave)
@@ -154,6 +163,20 @@ class QDifferences:
             first = episode - episode % size
             measured = q_difference(self.history[:episode + 1 - first], self.q_star, self.grid)
             self.q_diff[:, first:episode + 1] = measured.T
+
+
+# --- backend dispatch (core/kernel.py is the compiled backend; this module's loop is its reference) -------
+BACKENDS = ("numpy", "numba")
+
+
+def use_compiled_backend(backend: str, observer: Any) -> bool:
+    """Whether run_condition() runs on core/kernel.py: `numba` without an observer (an observer needs every
+    step's calls). Its results are the numpy path's, bit for bit; a condition the kernel cannot decide
+    (core/kernel.py's docstring) is run again here."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
+    return backend == "numba" and observer is None
+# --- end of backend dispatch -----------------------------------------------------------------------------
 
 
 def step_draws(streams: UniformStreams, models: dict[str, TeacherModel], present: Sequence[str], episode: int,
