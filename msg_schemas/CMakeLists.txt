@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Feedback.msg"
   "msg/KeyPress.msg"
   "msg/LearnerStatus.msg"
+  "msg/PaceControl.msg"
   "msg/TeacherEvent.msg"
   "msg/TeacherTables.msg"
   "msg/Transition.msg"

@@ -12,7 +12,8 @@ of the moves already drawn on the person's screen, by this rule (times on one mo
    it (the press came before any move was on screen for `earliest`), the move on screen.
 
 A move that was never drawn (replaced on screen before the screen was redrawn) is never a candidate, and
-neither is one drawn after the press. Plain Python, no rclpy: the human teacher and its tests share it."""
+neither is one drawn after the press. Plain Python, no rclpy: the human teacher and its tests share it,
+and the bag readers share `standing` (an undo is not one more feedback: it takes a press back)."""
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -48,3 +49,20 @@ def credited_index(drawn_at: Sequence[float], pressed_at: float, window: CreditW
         return max(0.0, min(until, end) - max(drawn_at[i], start))
     best = max(shown, key=lambda i: (overlap(i), i))
     return best if overlap(best) > 0 else shown[-1]
+
+
+def standing(feedback: Sequence) -> tuple[list, int]:
+    """The presses that stand: each retraction (an undo) removes itself and the latest earlier press it takes
+    back, the same (episode, step, state, action) with the opposite value. Returns (standing, undone count)."""
+    kept, undone = [], 0
+    for message in feedback:
+        if not getattr(message, "retraction", False):
+            kept.append(message)
+            continue
+        key = (message.episode, message.step, message.state, message.action, -message.value)
+        match = next((i for i in range(len(kept) - 1, -1, -1)
+                      if (kept[i].episode, kept[i].step, kept[i].state, kept[i].action, kept[i].value) == key), None)
+        if match is not None:
+            del kept[match]
+            undone += 1
+    return kept, undone

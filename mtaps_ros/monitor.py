@@ -53,6 +53,12 @@ class Progress:
             self.stall_warned = False
         if state["phase"] == 2 and (previous is None or previous["phase"] != 2):
             self.pending.append(f"{self.stamp(now)} the session is over (episode {state['episode']})")
+        elif previous is not None and previous["phase"] != state["phase"]:
+            self.pending.append(f"{self.stamp(now)} the session is {PHASES.get(state['phase'], '?')} at episode "
+                                f"{state['episode']} step {state['step']}")
+        elif previous is None and state["phase"] == 1:
+            self.pending.append(f"{self.stamp(now)} the session is paused: `mtaps pace start` (or every person "
+                                "pressing r) starts it, `mtaps pace resume` resumes it")
 
     def on_event(self, event, now):
         kind = EVENT_NAMES.get(event["kind"], str(event["kind"]))

@@ -120,12 +120,18 @@ class SessionLog:
         return [totals[episode] for episode in sorted(totals)]
 
     def feedback_counts(self):
-        """{teacher: {positive, negative, abstain}} over the session's episodes."""
+        """{teacher: {positive, negative, abstain, undone}} over the session's episodes; an undo (a retraction)
+        takes its press back out of its sign's count and is counted as undone, not as one more feedback."""
         counts = {}
         for row in self.feedback:
             if row["episode"] < self.episodes:
-                per_teacher = counts.setdefault(row["teacher_id"], dict.fromkeys(FEEDBACK_NAMES.values(), 0))
-                per_teacher[FEEDBACK_NAMES.get(row["value"], "abstain")] += 1
+                per_teacher = counts.setdefault(row["teacher_id"],
+                                                dict.fromkeys([*FEEDBACK_NAMES.values(), "undone"], 0))
+                if row.get("retraction") and row["value"] in (-1, 1):
+                    per_teacher[FEEDBACK_NAMES[-row["value"]]] -= 1
+                    per_teacher["undone"] += 1
+                else:
+                    per_teacher[FEEDBACK_NAMES.get(row["value"], "abstain")] += 1
         return counts
 
     def summary(self, seconds):
@@ -150,10 +156,10 @@ class SessionLog:
             lines.append(f"  {shown_id(event['teacher_id'])}: {event['kind']} at episode {event['episode']}{extra}")
         counts_by_teacher = [(shown_id(teacher), counts) for teacher, counts in sorted(self.feedback_counts().items())]
         width = max([len("teacher")] + [len(teacher) for teacher, _ in counts_by_teacher])
-        lines += ["", "feedback:", f"  {'teacher':<{width}}  positive  negative  abstain"]
+        lines += ["", "feedback:", f"  {'teacher':<{width}}  positive  negative  abstain  undone"]
         for teacher, counts in counts_by_teacher:
             lines.append(f"  {teacher:<{width}}  {counts['positive']:8d}  {counts['negative']:8d}  "
-                         f"{counts['abstain']:7d}")
+                         f"{counts['abstain']:7d}  {counts['undone']:6d}")
         if self.status and self.status["merged_teacher_ids"]:
             weights = ", ".join(f"{shown_id(t)} {w:+.3f}" for t, w in zip(self.status["merged_teacher_ids"],
                                                                 self.status["merged_weights"]))
@@ -192,7 +198,7 @@ def make_observer(log, context=None):
         m, ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated", "feedback_from")),
         stamp_seconds(m.header.stamp)))
     qos.subscription(node, Feedback, "feedback", lambda m: log.feedback.append(message_dict(
-        m, ("teacher_id", "episode", "step", "state", "action", "value"))))
+        m, ("teacher_id", "episode", "step", "state", "action", "value", "retraction"))))
 
     def on_event(msg):
         row = message_dict(msg, ("teacher_id", "episode", "leave_episode", "description"))

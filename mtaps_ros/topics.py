@@ -30,3 +30,9 @@ BY_KEY = {"action": ACTION, "transition": TRANSITION, "feedback": FEEDBACK, "tea
 # Every run-time parameter change of a node (nodes/runtime.py LiveParameters), recorded with the session. Not in
 # BY_KEY: the recorder finds it in the graph like an alive topic, and headless runs have no such changes.
 PARAMETER_CHANGES = Topic("/mtaps/parameter_changes", "rcl_interfaces/msg/ParameterEvent", 100, transient_local=True)
+
+# Topics beside the session protocol, not in BY_KEY (headless runs have none, and DDS Security grants follow
+# BY_KEY): what viewers draw (mtaps_ros/markers.py), and the pace controls. The recorder records them too.
+MARKERS = Topic("/mtaps/markers", "visualization_msgs/msg/MarkerArray", 1, transient_local=True)
+PACE = Topic("/mtaps/env/control", "mtaps_interfaces/msg/PaceControl", 100)
+BESIDE = {"markers": MARKERS, "pace": PACE}

@@ -123,7 +123,7 @@ def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, proc
         before, after = exited(*settings)
         assert exit_code(tmux) == 0
         assert "@" in screen and ("G . H . G" in screen or "H H H" in screen)
-        assert "+ or = good move   - bad move   u undo your last key   q leave" in screen
+        assert "+ or = good move   - bad move   u undo your last key   r ready   q leave" in screen
         assert "your feedback: 2 positive, 1 negative, 0 undone" in screen
         assert "sent for episode" in screen and "next move in" in screen
         assert after == before, "q left the terminal in cbreak mode"

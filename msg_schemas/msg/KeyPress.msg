@@ -4,6 +4,8 @@ uint8 FEEDBACK=0
 uint8 UNDO=1
 uint8 IGNORED=2
 uint8 LEAVE=3
+# 'r': the person said READY (PaceControl) to a session waiting for its people to be ready.
+uint8 READY=4
 # When the key was read.
 std_msgs/Header header
 string teacher_id

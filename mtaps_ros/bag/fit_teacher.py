@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from mtaps_ros.bag.session import ABSTAIN, BagError, presence, present_during
+from mtaps_ros.credit import standing
 
 ACCURACY_GRID = np.linspace(0.0, 1.0, 101)
 LIKELIHOOD_GRID = np.linspace(0.0, 1.0, 201)
@@ -172,23 +173,6 @@ def p_ae_curve(action_evaluation, positive, predicted):
             curve.append({"ae_from": float(AE_BINS[index]), "ae_to": float(AE_BINS[index + 1]), "n": int(inside.sum()),
                           "observed": float(positive[inside].mean()), "fitted": float(predicted[inside].mean())})
     return curve
-
-
-def standing(feedback):
-    """The presses that stand: each retraction (an undo) removes itself and the latest earlier press it takes
-    back, the same (episode, step, state, action) with the opposite value. Returns (standing, undone count)."""
-    kept, undone = [], 0
-    for message in feedback:
-        if not getattr(message, "retraction", False):
-            kept.append(message)
-            continue
-        key = (message.episode, message.step, message.state, message.action, -message.value)
-        match = next((i for i in range(len(kept) - 1, -1, -1)
-                      if (kept[i].episode, kept[i].step, kept[i].state, kept[i].action, kept[i].value) == key), None)
-        if match is not None:
-            del kept[match]
-            undone += 1
-    return kept, undone
 
 
 def timing(given, transitions, good):

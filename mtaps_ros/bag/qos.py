@@ -95,7 +95,12 @@ def incompatibility(requested, offered):
     return ""
 
 
+def offer(topic):
+    """The QoS dict a live publisher of `topic` (a topics.Topic) offers."""
+    return profile(durability="transient_local" if topic.transient_local else "volatile", depth=topic.depth)
+
+
 # The topics of mtaps_ros/topics.py with the QoS their live publishers offer: topic -> (type, profile dict)
-TOPICS = {topic.name: (topic.type_name, profile(durability="transient_local" if topic.transient_local
-                                               else "volatile", depth=topic.depth))
-          for topic in topics.BY_KEY.values()}
+TOPICS = {topic.name: (topic.type_name, offer(topic)) for topic in topics.BY_KEY.values()}
+# What the recorder subscribes to at once: the session's topics and those beside them (markers, pace controls).
+RECORDED = TOPICS | {topic.name: (topic.type_name, offer(topic)) for topic in topics.BESIDE.values()}

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mtaps_ros.bag.session import ARRIVE, ABSTAIN, BagError, presence
+from mtaps_ros.credit import standing
 
 MAX_LEGEND_ENTRIES = 12
 
@@ -94,7 +95,8 @@ def steps_present(episode_steps, spans):
 
 
 def teacher_stats(session, true_q, episode_steps):
-    """Per teacher: feedback count (ABSTAIN not counted), rate per step present, agreement of its feedback
+    """Per teacher: feedback count (ABSTAIN not counted; a person's undone presses neither, the undos are
+    counted apart in "undone"), rate per step present, agreement of its feedback
     with the optimal policy (+1 on an optimal action, -1 on another), and w_n when it was merged."""
     optimal = optimal_actions(true_q)
     spans = presence(session.events)
@@ -108,13 +110,14 @@ def teacher_stats(session, true_q, episode_steps):
             judged.setdefault(feedback.teacher_id, []).append(feedback)
     stats = {}
     for teacher in list(spans) + [t for t in judged if t not in spans]:
-        given = judged.get(teacher, [])
+        given, undone = standing(judged.get(teacher, []))      # an undo is no feedback: it takes a press back
         steps = steps_present(episode_steps, spans.get(teacher, []))
         agree = [(f.value > 0) == optimal[f.state, f.action] for f in given]
         stats[teacher] = {
             "feedback_count": len(given),
             "positive": sum(f.value > 0 for f in given),
             "negative": sum(f.value < 0 for f in given),
+            "undone": undone,
             "steps_present": steps,
             "rate": len(given) / steps if steps else None,
             "agreement": float(np.mean(agree)) if agree else None,
@@ -182,7 +185,7 @@ def write_csvs(scores, out):
                                               score["q_difference"])):
                 writer.writerow([score["name"], episode, *("" if v is None else f"{v:.10g}" for v in row)])
     with open(out / "teachers.csv", "w", newline="") as handle:
-        columns = ["feedback_count", "positive", "negative", "steps_present", "rate", "agreement", "w_n"]
+        columns = ["feedback_count", "positive", "negative", "undone", "steps_present", "rate", "agreement", "w_n"]
         writer = csv.writer(handle)
         writer.writerow(["bag", "teacher", *columns])
         for score in scores["bags"]:

@@ -14,6 +14,7 @@ COMMANDS = {
     "session": ("mtaps_ros.session", "run a live session: env, learner and oracle teachers as ROS 2 nodes"),
     "teach": ("mtaps_ros.nodes.human_teacher", "teach the learner from this terminal (+/- keys)"),
     "watch": ("mtaps_ros.monitor", "watch a live session: progress, teachers and their counts, warnings"),
+    "pace": ("mtaps_ros.pace", "pause, resume or start a paced session"),
     "score": ("mtaps_ros.bag.score", "score recorded sessions: rewards, Q-difference, teachers, switch dips"),
     "compare": ("mtaps_ros.bag.compare", "overlay sessions or conditions in the Figure 2 layout"),
     "play": ("mtaps_ros.cli.play", "replay a bag onto live topics, with its timing or scaled"),

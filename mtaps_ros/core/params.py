@@ -48,6 +48,8 @@ ENV_NODE = (
           live=True),
     Param("rate", DOUBLE, 2.0, "paced mode: actions applied per second", 0.01, 1000.0, live=True),
     Param("episodes", INTEGER, 40, "episodes a session runs", 1, 1_000_000),
+    Param("start", STRING, "now", "paced mode: now, or ready: PAUSED at the first step until the experimenter "
+          "starts (mtaps pace start) or every person teaching pressed r", choices=("now", "ready")),
 )
 
 LEARNER_NODE = (
@@ -99,6 +101,8 @@ LEARNER_LIVE = (
           "already learned, e.g. a person's keys; more are refused and counted", 0.1, 1e6),
     Param("env_timeout", DOUBLE, 10.0, "seconds the learner waits for a lost env_node to come back before it "
           "merges, saves and exits 1", 0.1, 86400.0),
+    Param("marker_period", DOUBLE, 0.5, "seconds between pictures on /mtaps/markers (grid, robot, greedy action, "
+          "feedback heat maps), each published only when it changed (0: no markers)", 0.0, 3600.0),
 )
 
 HUMAN_TEACHER = (

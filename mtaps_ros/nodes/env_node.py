@@ -24,7 +24,7 @@ from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
-from mtaps_interfaces.msg import Action, EnvInfo, EnvState, TeacherEvent, Transition
+from mtaps_interfaces.msg import Action, EnvInfo, EnvState, PaceControl, TeacherEvent, Transition
 
 PARAMS = table.SHARED + table.ENV_NODE
 TIMEOUT_CHECK_PERIOD_S = 0.01
@@ -66,8 +66,9 @@ class EnvNode(Node):
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.tick = self.create_timer(TIMEOUT_CHECK_PERIOD_S if self.lockstep else 1.0 / self.p["rate"],
                                       self.on_timeout_check if self.lockstep else self.on_tick)
+        self.pace = Pace(self)
         self.publish_info()
-        self.publish_state(protocol.RUNNING)
+        self.publish_state(self.pace.phase())
 
     def on_parameters_set(self, changed):
         """rate and feedback_timeout set at run time (runtime.LiveParameters): the next tick, the next wait."""
@@ -132,6 +133,7 @@ class EnvNode(Node):
         """An arrival: its Feedback may reach the env before the first Action that names it."""
         if msg.kind == TeacherEvent.ARRIVE:
             self.listen_to([msg.teacher_id])
+        self.pace.on_teacher_event(msg)
 
     def listen_to(self, teacher_ids):
         for teacher_id in teacher_ids:
@@ -173,7 +175,7 @@ class EnvNode(Node):
         self.linger_check()
 
     def on_tick(self):
-        if self.pending is not None:
+        if self.pending is not None and not self.pace.paused:
             self.apply_pending()
         self.linger_check()
 
@@ -198,7 +200,7 @@ class EnvNode(Node):
             self.publish_state(protocol.FINISHED)
             self.get_logger().info(f"all {self.p['episodes']} episodes done: FINISHED")
         else:
-            self.publish_state(protocol.RUNNING)
+            self.publish_state(self.pace.phase())
 
     def linger_check(self):
         """After FINISHED: exit once no learner publishes actions any more, or after FINISHED_LINGER_S."""
@@ -211,6 +213,59 @@ class EnvNode(Node):
         self.env_state.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         if self.refusals.counts:
             self.get_logger().info("refused: " + ", ".join(f"{n} {k}" for k, n in sorted(self.refusals.counts.items())))
+
+
+# --- pace controls (issue 13): pause, resume, and a start when the people teaching are ready ---------------
+class Pace:
+    """A paced env's pause (EnvState PAUSED: no move is applied, the pending Action waits) from
+    /mtaps/env/control: PAUSE and RESUME from anyone (`mtaps pace`), and with `start: ready` the session
+    waits PAUSED at its first step until START, or until every person teaching (ARRIVE description "human")
+    said READY. A lockstep env steps on its teachers' answers and is never paused: the commands are refused."""
+
+    def __init__(self, env):
+        self.env = env
+        self.paced = env.p["mode"] == "paced"
+        self.paused = self.paced and env.p["start"] == "ready"
+        self.waiting_ready = self.paused
+        self.people, self.ready = set(), set()
+        qos.subscription(env, PaceControl, "pace", self.on_control)
+
+    def phase(self):
+        return protocol.PAUSED if self.paused else protocol.RUNNING
+
+    def on_teacher_event(self, msg):
+        if msg.kind == TeacherEvent.ARRIVE and msg.description == "human":
+            self.people.add(msg.teacher_id)
+        elif msg.kind != TeacherEvent.ARRIVE:
+            self.people.discard(msg.teacher_id)
+            self.ready.discard(msg.teacher_id)
+        self.start_if_ready()
+
+    def on_control(self, msg):
+        sender = protocol.clean_text(msg.sender)
+        if not self.paced or self.env.finished_at is not None:
+            why = "a lockstep env does not pause" if not self.paced else "the session is over"
+            self.env.refusals.refuse("pace", f"command {msg.command} from {sender}: {why}")
+        elif msg.command == PaceControl.READY:
+            self.ready.add(msg.sender)
+            self.start_if_ready()
+        elif msg.command == PaceControl.PAUSE and not self.paused:
+            self.set_paused(True, f"paused by {sender}")
+        elif msg.command in (PaceControl.RESUME, PaceControl.START) and self.paused:
+            self.set_paused(False, f"{'started' if self.waiting_ready else 'resumed'} by {sender}")
+        elif msg.command not in (PaceControl.PAUSE, PaceControl.RESUME, PaceControl.START):
+            self.env.refusals.refuse("pace", f"command {msg.command} from {sender}: not a PaceControl command")
+
+    def start_if_ready(self):
+        if self.waiting_ready and self.people and self.people <= self.ready:
+            self.set_paused(False, f"started: every person teaching is ready ({', '.join(sorted(self.people))})")
+
+    def set_paused(self, paused, why):
+        self.paused, self.waiting_ready = paused, self.waiting_ready and paused
+        if not paused:
+            self.env.tick.reset()           # the move on screen gets a whole step period after a resume
+        self.env.get_logger().info(why)
+        self.env.publish_state(self.phase())
 
 
 def main(argv=None):

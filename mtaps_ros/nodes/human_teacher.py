@@ -26,14 +26,18 @@ from mtaps_ros.core import params as table
 from mtaps_ros.credit import CreditWindow, credited_index
 from mtaps_ros.nodes import qos, runtime, terminal
 from mtaps_ros.nodes.presence import Presence
-from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, TeacherEvent, Transition
+from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, PaceControl, TeacherEvent, Transition
 
 PARAMS = table.HUMAN_TEACHER
 DEFAULT_NODE_NAME = "human_teacher"
 VALUES = {"+": 1, "=": 1, "-": -1}
 UNDO_KEYS = ("u", "\x7f", "\x08")         # u, Backspace (DEL or ^H)
 LEAVE_KEYS = ("q",)
-KEY_HELP = "Keys:   + or = good move   - bad move   u undo your last key   q leave"
+READY_KEYS = ("r",)
+KEY_HELP = "Keys:   + or = good move   - bad move   u undo your last key   r ready   q leave"
+READY_WAIT = "PAUSED: the session starts when everyone is ready. Press r when you are ready."
+READY_SENT = "PAUSED: you said you are ready; waiting for the others or the experimenter to start."
+PAUSED = "PAUSED by the experimenter: the robot waits. Your keys still count for the moves shown."
 KEY_POLL_S = 0.05
 READY_POLL_S = 0.1
 OUTCOME_HOLD_S = 3.0          # a goal, a hole or the end of an episode stays announced this long
@@ -88,10 +92,12 @@ class HumanTeacher(Node):
         self.status = "connecting: waiting for the session (env and learner) ..."
         self.presence = None          # created at ARRIVE
         self.session_over = False
+        self.ready_sent = False       # READY sent to a session waiting for its people
         self.finished = False
         self.worked = False           # a callback ran since the loop last looked
         self.feedback = qos.publisher(self, Feedback, "feedback")
         self.key_log = self.create_publisher(KeyPress, keys_topic(self.teacher_id), KEYS_QOS)
+        self.pace = qos.publisher(self, PaceControl, "pace")
         qos.subscription(self, EnvInfo, "env_info", self.took(self.on_env_info))
         qos.subscription(self, EnvState, "env_state", self.took(self.on_env_state))
         qos.subscription(self, Transition, "transition", self.took(self.on_transition))
@@ -211,6 +217,9 @@ class HumanTeacher(Node):
             view.episode, view.episodes, view.episode_reward = env.episode, env.episodes, env.episode_reward
             if env.step_period > 0 and env.phase == EnvState.RUNNING:
                 view.countdown, view.step_period = env.step_period - (now - self.env_at), env.step_period
+            elif env.phase == EnvState.PAUSED:
+                view.pace_note = (PAUSED if not self.waiting_to_start() else READY_SENT if self.ready_sent
+                                  else READY_WAIT)
         view.outcome = self.outcome if now < self.outcome_until or self.session_over else ""
         view.others = tuple(t if d == "human" else f"{t} (oracle)" for t, d in sorted(self.present.items())
                             if t != self.teacher_id)
@@ -228,8 +237,10 @@ class HumanTeacher(Node):
             self.judge(key, VALUES[key], now)
         elif key in UNDO_KEYS:
             self.undo(key, now)
+        elif key in READY_KEYS:
+            self.say_ready(key, now)
         else:
-            self.ignore(key, now, "not a key of this teacher (+ = - u q)")
+            self.ignore(key, now, "not a key of this teacher (+ = - u r q)")
 
     def refusal(self):
         """Why no feedback can be sent now, or ''."""
@@ -273,6 +284,26 @@ class HumanTeacher(Node):
         self.counts["undone"] += 1
         self.last_key = f"last key '{key}': undid your {SIGN[press.value]} for episode {press.episode} step {press.step}"
         self.log_key(key, now, KeyPress.UNDO, sent=msg)
+
+    def waiting_to_start(self):
+        """The env is PAUSED at the session's first step: it waits for its people to be ready (start: ready)."""
+        env = self.env
+        return env is not None and env.phase == EnvState.PAUSED and (env.episode, env.step) == (0, 0)
+
+    def say_ready(self, key, now):
+        """READY to the env (PaceControl): a session with `start: ready` starts once every person said it."""
+        why = (self.refusal() or ("the session is not waiting to start" if not self.waiting_to_start() else "")
+               or ("you already said you are ready" if self.ready_sent else "")
+               or ("the env does not hear this teacher yet: press r again" if self.pace.get_subscription_count() == 0
+                   else ""))
+        if why:
+            return self.ignore(key, now, why)
+        msg = PaceControl(command=PaceControl.READY, sender=self.teacher_id)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pace.publish(msg)
+        self.ready_sent = True
+        self.last_key = f"last key '{key}': you said you are ready"
+        self.log_key(key, now, KeyPress.READY)
 
     def ignore(self, key, now, reason):
         self.last_key = f"last key '{terminal.sanitise(key)}': ignored, {reason}"

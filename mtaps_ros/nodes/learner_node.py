@@ -32,8 +32,10 @@ from mtaps_ros.core import params as table
 from mtaps_ros.core.config import learner_params
 from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
+from mtaps_ros.markers import session_markers
 from mtaps_ros.nodes import convert, qos, runtime
 from mtaps_ros.nodes.intake import FeedbackIntake
+from mtaps_ros.nodes.markers_ros import MarkerPublisher
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_ros.nodes.streams import StepStream
 from mtaps_ros.nodes.tables_file import TablesFile
@@ -138,6 +140,7 @@ class LearnerNode(Node):
         self.create_timer(POLL_S, self.on_poll)
         if self.p["save_period"] > 0:
             self.create_timer(self.p["save_period"], self.periodic_save)
+        self.markers = MarkerPublisher(self, self.p["marker_period"], self.describe_markers)
 
     def on_parameters_set(self, changed):
         """theta, tau and confidence set at run time (runtime.LiveParameters): the next action uses them."""
@@ -519,7 +522,11 @@ class LearnerNode(Node):
     def apply_feedback(self, msg):
         if not self.learner.feedback(msg.teacher_id, [msg.state], [msg.action], [msg.value])[0]:
             return
-        self.applied.setdefault(msg.teacher_id, Counter())[protocol.FEEDBACK_NAMES[msg.value]] += 1
+        applied = self.applied.setdefault(msg.teacher_id, Counter())
+        if msg.retraction:
+            self.count_undo(msg, applied)
+        else:
+            applied[protocol.FEEDBACK_NAMES[msg.value]] += 1
         stamp = convert.stamp_seconds(msg.header.stamp)
         latency = time.time() - stamp
         if stamp <= 0 or abs(latency) > STAMP_PLAUSIBLE_S:
@@ -564,6 +571,30 @@ class LearnerNode(Node):
         else:
             self.act(episode + 1, next_step, self.info.start_state if next_state is None else next_state)
 
+    def count_undo(self, msg, applied):
+        """An undo (Feedback.retraction, the opposite value on the same move) cancels its press in F exactly;
+        in the counts it is an undo, not one more feedback: the press no longer counts as given (its sign's
+        count and the teacher's feedback_count go down by one), and the undo is counted apart."""
+        undone = protocol.FEEDBACK_NAMES[-msg.value]
+        if applied[undone] > 0:
+            applied[undone] -= 1
+        applied["undone"] += 1
+        count = self.learner.teachers[msg.teacher_id].feedback_count
+        count -= np.minimum(count, 2)       # the retraction itself, and the press it takes back
+
+    # --- what viewers draw: /mtaps/markers ---------------------------------------------------------------
+    def describe_markers(self):
+        """The session's picture (mtaps_ros/markers.py): the grid, the robot where the learner is, the acting
+        Q's greedy action and every present teacher's F_n as a heat map; None before the session runs. At the
+        end (after the merge) the last picture shows the merged F."""
+        if self.phase == WAITING or self.learner is None:
+            return None
+        episode, step, state = ((self.turn.episode, self.turn.step, self.turn.state) if self.turn
+                                else (self.env.episode, self.env.step, self.env.state))
+        return session_markers(self.grid, state, self.learner.acting_q()[0],
+                               {t: slot.f[0] for t, slot in self.learner.teachers.items()},
+                               self.learner.f_global[0], episode, step)
+
     # --- timeouts: nobody waits forever --------------------------------------------------------------------
     def on_poll(self):
         self.run_due()
@@ -579,6 +610,9 @@ class LearnerNode(Node):
             return
         turn = self.turn
         if turn is None or self.env_lost_since is not None:
+            return
+        if self.env.phase == protocol.PAUSED:
+            turn.sent_at = time.monotonic()     # a paused env applies nothing: no reply is missing
             return
         period = self.p["reply_timeout"] + (self.env.step_period if self.env else 0.0)
         if time.monotonic() - turn.sent_at < period:
@@ -626,6 +660,7 @@ class LearnerNode(Node):
             return
         self.merge_present()
         self.phase, self.turn, self.finished, self.exit_code = FINISHED, None, True, exit_code
+        self.markers.publish()
         print(self.summary(), flush=True)
 
     def merge_present(self):
@@ -668,8 +703,9 @@ class LearnerNode(Node):
                  + (f" (from episode {episodes[0]})" if episodes and episodes[0] else ""),
                  "reward per episode: " + " ".join(f"{self.rewards[e]:.1f}" for e in episodes),
                  "feedback applied (positive/negative/abstain): " + (", ".join(
-                     f"{t} {c['positive']}/{c['negative']}/{c['abstain']}" for t, c in sorted(self.applied.items()))
-                     or "none")]
+                     f"{t} {c['positive']}/{c['negative']}/{c['abstain']}"
+                     + (f" ({c['undone']} undone, not counted)" if c["undone"] else "")
+                     for t, c in sorted(self.applied.items())) or "none")]
         status = self.learner.status() if self.learner else None
         if status and status["merged_teacher_ids"]:
             lines.append("merged (w_n): " + ", ".join(
@@ -687,6 +723,7 @@ class LearnerNode(Node):
         self.save()
         self.status.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
         self.events.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        self.markers.close(ACK_TIMEOUT_S)
         if self.latencies:
             ms = sorted(1000 * x for x in self.latencies)
             paced = (" (paced: this includes the wait for the env's tick, not only transport)"

@@ -24,6 +24,7 @@ ALIVE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Reliabi
                    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_S))
 
 TOPICS = {key: (topic.name, _profile(topic)) for key, topic in topics.BY_KEY.items()}
+BESIDE = {key: (topic.name, _profile(topic)) for key, topic in topics.BESIDE.items()}   # markers, pace controls
 PARAMETER_CHANGES = (topics.PARAMETER_CHANGES.name, _profile(topics.PARAMETER_CHANGES))
 ENV_ALIVE = "/mtaps/env/alive"
 
@@ -34,10 +35,10 @@ def alive_topic(teacher_id):
 
 
 def publisher(node, msg_type, name):
-    topic, profile = TOPICS[name]
+    topic, profile = TOPICS[name] if name in TOPICS else BESIDE[name]
     return node.create_publisher(msg_type, topic, profile)
 
 
 def subscription(node, msg_type, name, callback, **kwargs):
-    topic, profile = TOPICS[name]
+    topic, profile = TOPICS[name] if name in TOPICS else BESIDE[name]
     return node.create_subscription(msg_type, topic, callback, profile, **kwargs)

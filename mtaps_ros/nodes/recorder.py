@@ -91,7 +91,7 @@ def build_node(options, source):
             self.profiles = {}          # topic -> the QoS dict subscribed with
             self.skipped = set()
             self.warned = set()
-            for topic, (type_name, offer) in qos.TOPICS.items():
+            for topic, (type_name, offer) in qos.RECORDED.items():
                 if under(topic, self.prefix):
                     self.subscribe(topic, type_name, [offer])
             self.poll()

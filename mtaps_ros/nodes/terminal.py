@@ -130,6 +130,7 @@ class View:
     episode_reward: float = 0.0
     countdown: float = None
     step_period: float = 0.0
+    pace_note: str = ""           # the session is paused: why, and what to do
     outcome: str = ""
     others: tuple = ()
     counts: dict = field(default_factory=lambda: {1: 0, -1: 0, "undone": 0})
@@ -184,7 +185,7 @@ def render_view(view, keys, style=PLAIN):
         lines.append(f"now: episode {view.episode}{of}, reward so far {view.episode_reward:+.1f} "
                      "(the env's: the same for every teacher)")
         lines.append(f"next move in {max(view.countdown, 0.0):.1f} s (a move every {view.step_period:.1f} s)"
-                     if view.countdown is not None else "")
+                     if view.countdown is not None else style.paint(view.pace_note, "note") if view.pace_note else "")
     lines.append(style.paint(sanitise(view.outcome), "note") if view.outcome else "")
     others = ", ".join(sanitise(t) for t in view.others)
     you = "you" if view.joined else "(not you yet: connecting)"

@@ -1,0 +1,75 @@
+"""Pause, resume or start the paced session on this ROS_DOMAIN_ID: `mtaps pace pause|resume|start`.
+
+Sends the command on /mtaps/env/control (mtaps_interfaces/msg/PaceControl) once env_node hears this
+command, and waits until the env's EnvState shows it: PAUSED after pause, RUNNING after resume or start
+(start: a session with `start: ready` that waits for its people). Exit 0 when the env shows it, 1 when no
+env answered within --wait seconds, 2 for bad input. The people teaching see PAUSED on their screens."""
+import sys
+import time
+
+COMMANDS = ("pause", "resume", "start")
+DEFAULT_WAIT_S = 10.0
+
+
+def configure(parser):
+    parser.add_argument("command", choices=COMMANDS, help="pause, resume, or start a session waiting to be started")
+    parser.add_argument("--wait", type=float, default=DEFAULT_WAIT_S,
+                        help=f"seconds to wait for the env to show it ({DEFAULT_WAIT_S:g})")
+    parser.add_argument("--sender", default="experimenter", help="who sends it, for the env's log (experimenter)")
+
+
+def env_hears(node, publisher, topic):
+    """The node that publishes /mtaps/env/state subscribes to the control topic, and our publisher is matched."""
+    from mtaps_ros import topics
+    envs = {(i.node_name, i.node_namespace) for i in node.get_publishers_info_by_topic(topics.ENV_STATE.name)}
+    readers = node.get_subscriptions_info_by_topic(topic)
+    return (any((r.node_name, r.node_namespace) in envs for r in readers)
+            and publisher.get_subscription_count() >= len(readers))
+
+
+def run(args):
+    if not args.wait > 0:
+        print(f"mtaps pace: --wait {args.wait}: give a positive number of seconds", file=sys.stderr)
+        return 2
+    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from mtaps_interfaces.msg import EnvState, PaceControl
+    from mtaps_ros import protocol, topics
+    from mtaps_ros.nodes import qos
+
+    command = {"pause": PaceControl.PAUSE, "resume": PaceControl.RESUME, "start": PaceControl.START}[args.command]
+    wanted = protocol.PAUSED if args.command == "pause" else protocol.RUNNING
+    rclpy.init(args=[])
+    node = rclpy.create_node("mtaps_pace")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    states = []
+    qos.subscription(node, EnvState, "env_state", states.append)
+    publisher = qos.publisher(node, PaceControl, "pace")
+    deadline = time.monotonic() + args.wait
+    sent = False
+    try:
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+            if states and states[-1].phase == protocol.FINISHED:
+                print("mtaps pace: the session is over", file=sys.stderr)
+                return 1
+            if not sent and env_hears(node, publisher, topics.PACE.name):
+                msg = PaceControl(command=command, sender=args.sender)
+                msg.header.stamp = node.get_clock().now().to_msg()
+                publisher.publish(msg)
+                publisher.wait_for_all_acked(Duration(seconds=2.0))
+                sent = True
+            if sent and states and states[-1].phase == wanted:
+                state = states[-1]
+                print(f"the session is {protocol.PHASE_NAMES[wanted].lower()} at episode {state.episode}, "
+                      f"step {state.step}", flush=True)
+                return 0
+        print(f"mtaps pace: no env_node on this ROS_DOMAIN_ID {'showed' if sent else 'heard'} {args.command} "
+              f"within {args.wait:g} s", file=sys.stderr)
+        return 1
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
