@@ -22,7 +22,7 @@ CONFIG = """
 /**:
   ros__parameters: {{map: env_a, seed: 0, trial: 0, gamma: 0.9, max_moves: 40}}
 env_node:
-  ros__parameters: {{mode: paced, rate: {rate}, episodes: {episodes}}}
+  ros__parameters: {{mode: paced, rate: {rate}, episodes: {episodes}, start: {start}}}
 learner_node:
   ros__parameters: {{algorithm: dm_taps, tau: 0.1, theta: 0.1, f_init: fresh, update_f: identity}}
 """
@@ -30,9 +30,9 @@ KEYS_TOPIC = "/mtaps/teachers/{}/keys"
 EXIT = re.compile(r"EXIT=(\d+)")
 
 
-def write_config(tmp_path, rate=4.0, episodes=100000):
-    config = tmp_path / f"paced_{rate}_{episodes}.yaml"
-    config.write_text(CONFIG.format(rate=rate, episodes=episodes))
+def write_config(tmp_path, rate=4.0, episodes=100000, start="now"):
+    config = tmp_path / f"paced_{rate}_{episodes}_{start}.yaml"
+    config.write_text(CONFIG.format(rate=rate, episodes=episodes, start=start))
     return config
 
 
@@ -204,7 +204,7 @@ def test_undo_cancels_exactly_and_the_study_log_records_every_key(tmp_path, ros_
     bag = tmp_path / "bag"
     recorder = processes.node("recorder", "--ros-args", "-p", f"output:={bag}")
     with observing(ros_env) as log:
-        start_session(processes, config, log, observers=2)
+        learner = start_session(processes, config, log, observers=2)
         start_teacher(tmux, tmp_path, "alice")
         joined(tmux, "alice", log)
         teach(tmux, "alice", log, ["+", "u", "-"])
@@ -220,6 +220,13 @@ def test_undo_cancels_exactly_and_the_study_log_records_every_key(tmp_path, ros_
                           10, message="the merge of alice's tables")
     assert "your feedback: 0 positive, 0 negative, 2 undone" in screen
     assert np.count_nonzero(merged["global_f"]) == 0, "an undo must cancel its press exactly in F"
+    # an undo is not one more feedback of the opposite sign: the learner, the session summary and the score
+    # count the two presses as undone, and none as standing
+    processes.stop(learner)
+    assert "alice 0/0/0 (2 undone, not counted)" in learner.log_path.read_text()
+    from mtaps_ros.session import SessionLog
+    counted = SessionLog(episodes=10 ** 6, feedback=[f for f in log.feedback if f["teacher_id"] == "alice"])
+    assert counted.feedback_counts() == {"alice": {"positive": 0, "negative": 0, "abstain": 0, "undone": 2}}
     processes.stop(recorder)
     from mtaps_ros.bag.reader import BagReader
     from mtaps_ros.bag.session import load_session
@@ -234,6 +241,56 @@ def test_undo_cancels_exactly_and_the_study_log_records_every_key(tmp_path, ros_
     assert keys[5].reason == "nothing to undo" and all(k.shown for k in keys)
     assert all((k.episode, k.step, k.value) == (m.episode, m.step, m.value)
                for k, m in zip([k for k in keys if k.outcome != KeyPress.IGNORED], sent))
+    from mtaps_ros.bag.score import score_session
+    scored = score_session(load_session(bag))["teachers"]["alice"]
+    assert (scored["feedback_count"], scored["positive"], scored["negative"], scored["undone"]) == (0, 0, 0, 2)
+
+
+def pace(processes, command):
+    """`mtaps pace COMMAND`: its exit code and output once the env showed it."""
+    done = processes.start(ROOT / ".venv" / "bin" / "mtaps", "pace", command, name=f"pace_{command}")
+    code = done.wait(30)
+    return code, done.log_path.read_text()
+
+
+def test_a_ready_start_then_pause_and_resume(tmp_path, ros_env, processes, tmux):
+    """start: ready keeps the env PAUSED at the first step until the one person teaching presses r; then
+    `mtaps pace pause` stops the moves (the person's keys still count) and `mtaps pace resume` goes on."""
+    config = write_config(tmp_path, start="ready")
+    with observing(ros_env) as log:
+        start_session(processes, config, log)
+        start_teacher(tmux, tmp_path, "alice")
+        wait_screen(tmux, lambda s: "teaching now: you" in s and "Press r when you are ready" in s, 30,
+                    "alice joined a session waiting to start")
+        waiting_screen = tmux.screen()
+        events_of(log, "alice", "ARRIVE") or wait_for(lambda: events_of(log, "alice", "ARRIVE"), 10,
+                                                       message="alice's ARRIVE")
+        assert not log.transitions, "the env stepped before anybody was ready"
+        tmux.type_literally("+")                    # no move on screen yet: nothing is sent
+        wait_screen(tmux, lambda s: "ignored, no move on screen yet" in s, 10, "the early + ignored")
+        assert not log.transitions
+        tmux.type_literally("r")
+        wait_for(lambda: log.transitions, 15, message="the first move after alice said ready")
+        wait_screen(tmux, lambda s: shown_move(s) and "next move in" in s, 15, "moves and a countdown")
+        ready_screen = tmux.screen()
+
+        code, out = pace(processes, "pause")
+        assert code == 0 and "the session is paused at episode" in out, out
+        wait_screen(tmux, lambda s: "PAUSED by the experimenter" in s, 10, "PAUSED on alice's screen")
+        paused_screen = tmux.screen()
+        teach(tmux, "alice", log, ["+"])            # a press while paused still counts, for the move shown
+        moves = len(log.transitions)
+        teach(tmux, "alice", log, ["-"])
+        assert len(log.transitions) == moves, "the env stepped while paused"
+
+        code, out = pace(processes, "resume")
+        assert code == 0 and "the session is running at episode" in out, out
+        wait_for(lambda: len(log.transitions) > moves, 15, message="a move after the resume")
+        wait_screen(tmux, lambda s: "next move in" in s and "PAUSED" not in s, 10, "the countdown back")
+        tmux.type("q")
+        wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
+    print("\n".join(["screen waiting to start:", waiting_screen, "screen when started:", ready_screen,
+                     "screen when paused:", paused_screen]))
 
 
 def test_session_end_reaches_the_person_who_leaves_and_is_merged(tmp_path, ros_env, processes, tmux):

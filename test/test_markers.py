@@ -109,3 +109,21 @@ def test_a_live_session_records_markers_that_foxglove_reads_back(processes, tmp_
     assert done.returncode == 0, done.stderr
     read = [row for row in json.loads(done.stdout)["messages"] if row[0] == markers.TOPIC]
     assert len(read) == recorded.message_count and all(fields == 1 for *_, fields in read)   # {markers: [...]}
+
+
+def test_the_foxglove_layout_shows_the_markers_topic_in_their_frame():
+    """The layout can only be checked as data here (Foxglove itself does not run): valid JSON whose panels
+    name topics the session publishes and the markers' frame, and a layout tree of exactly its panels."""
+    from mtaps_ros import topics
+    layout = json.loads((ROOT / "config" / "foxglove" / "mtaps_session.json").read_text())
+    panels = layout["configById"]
+    scene = panels["3D!mtaps_grid"]
+    assert scene["followTf"] == markers.FRAME and scene["topics"][markers.TOPIC]["visible"]
+    named = {panel["topicPath"] for panel in panels.values() if "topicPath" in panel}
+    named |= {path["value"].split(".")[0] for panel in panels.values() for path in panel.get("paths", [])}
+    published = {t.name for t in topics.BY_KEY.values()} | {t.name for t in topics.BESIDE.values()}
+    assert named and named <= published
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
