@@ -3,8 +3,9 @@ and what `mtaps session` prints while a paced session runs.
 
 Every few seconds one line: the episode and step, the measured pace, the episode's reward, and each
 connected teacher with its feedback counts (positive, negative, undone); the learner's rejected messages.
-As they happen: teachers joining, leaving or lost, and warnings (input the learner rejected, a stalled
-env, presses credited to an earlier move than the one on screen). Ends at the env's FINISHED, or Ctrl-C."""
+As they happen: teachers joining, leaving or lost, the session paused, started or resumed (`mtaps pace`),
+and warnings (input the learner rejected, a stalled env, presses credited to an earlier move than the one
+on screen). Ends at the env's FINISHED, or Ctrl-C."""
 import sys
 import time
 from collections import deque
@@ -41,6 +42,7 @@ class Progress:
     rejected: tuple = (0, 0, 0)
     pending: list = field(default_factory=list)    # lines to print as they happen
     stall_warned: bool = False
+    moved_at: float = None                         # the last step or change of phase (a pause is no stall)
 
     def stamp(self, now):
         return f"[{now - self.started:7.1f} s]"
@@ -50,7 +52,9 @@ class Progress:
         self.state = state
         if previous is None or (previous["episode"], previous["step"]) != (state["episode"], state["step"]):
             self.steps.append(now)
-            self.stall_warned = False
+        if previous is None or (previous["episode"], previous["step"], previous["phase"]) != (
+                state["episode"], state["step"], state["phase"]):
+            self.moved_at, self.stall_warned = now, False
         if state["phase"] == 2 and (previous is None or previous["phase"] != 2):
             self.pending.append(f"{self.stamp(now)} the session is over (episode {state['episode']})")
         elif previous is not None and previous["phase"] != state["phase"]:
@@ -101,10 +105,10 @@ class Progress:
 
     def check_stall(self, now):
         state = self.state
-        if (state and state["phase"] == 0 and state["step_period"] > 0 and self.steps and not self.stall_warned
-                and now - self.steps[-1] > STALL_PERIODS * state["step_period"]):
+        if (state and state["phase"] == 0 and state["step_period"] > 0 and not self.stall_warned
+                and now - self.moved_at > STALL_PERIODS * state["step_period"]):
             self.stall_warned = True
-            self.pending.append(f"{self.stamp(now)} warning: no step for {now - self.steps[-1]:.1f} s "
+            self.pending.append(f"{self.stamp(now)} warning: no step for {now - self.moved_at:.1f} s "
                                 f"(a move every {state['step_period']:.1f} s expected): is the learner running?")
 
     def line(self, now):

@@ -258,6 +258,7 @@ def test_a_ready_start_then_pause_and_resume(tmp_path, ros_env, processes, tmux)
     `mtaps pace pause` stops the moves (the person's keys still count) and `mtaps pace resume` goes on."""
     config = write_config(tmp_path, start="ready")
     with observing(ros_env) as log:
+        watch = processes.start(ROOT / ".venv" / "bin" / "mtaps", "watch", "--period", "1", name="watch")
         start_session(processes, config, log)
         start_teacher(tmux, tmp_path, "alice")
         wait_screen(tmux, lambda s: "teaching now: you" in s and "Press r when you are ready" in s, 30,
@@ -289,7 +290,17 @@ def test_a_ready_start_then_pause_and_resume(tmp_path, ros_env, processes, tmux)
         wait_screen(tmux, lambda s: "next move in" in s and "PAUSED" not in s, 10, "the countdown back")
         tmux.type("q")
         wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
-    print("\n".join(["screen waiting to start:", waiting_screen, "screen when started:", ready_screen,
+        # the experimenter's view told the waiting, the start, the pause and the resume as they happened
+        wait_for(lambda: "alice left" in watch.log_path.read_text(), 10, message="mtaps watch to see alice leave")
+        processes.stop(watch)
+    seen = watch.log_path.read_text()
+    told = [line.split("] ", 1)[1] for line in seen.splitlines() if "the session is" in line]
+    assert [t.split(" at ")[0] for t in told] == ["the session is paused: `mtaps pace start` (or every person "
+                                                  "pressing r) starts it, `mtaps pace resume` resumes it",
+                                                  "the session is running", "the session is paused",
+                                                  "the session is running"], seen
+    assert "alice (human) joined at episode 0" in seen and "alice (human) +1 -1 undone 0" in seen
+    print("\n".join(["mtaps watch:", seen,"screen waiting to start:", waiting_screen, "screen when started:", ready_screen,
                      "screen when paused:", paused_screen]))
 
 

@@ -48,6 +48,23 @@ def test_progress_counts_undo_and_late_presses_and_warns():
     assert "the session is over" in lines[2] and "| no teacher |" in lines[-1]
 
 
+def test_progress_tells_a_session_waiting_to_start_paused_and_resumed_and_a_pause_is_no_stall():
+    progress = Progress(started=0.0)
+    progress.on_state(state(0, 0, phase=1), 1.0)
+    assert "the session is paused: `mtaps pace start`" in progress.take_lines(1.0)[0]
+    progress.on_state(state(0, 0), 2.0)
+    progress.on_state(state(0, 1), 2.5)
+    progress.on_state(state(0, 1, phase=1), 3.0)
+    lines = progress.take_lines(9.0)            # paused 6 s: 12 step periods, and no stall warning
+    assert lines[:2] == ["[    2.0 s] the session is running at episode 0 step 0",
+                         "[    3.0 s] the session is paused at episode 0 step 1"]
+    assert len(lines) == 3 and " paused, " in lines[-1]
+    progress.on_state(state(0, 1), 9.0)         # resumed at the same step: not a stall either
+    lines = progress.take_lines(9.5)
+    assert lines[0] == "[    9.0 s] the session is running at episode 0 step 1" and len(lines) == 2
+    assert "warning: no step for 2.5 s" in progress.take_lines(11.5)[0]
+
+
 def test_summary_credits_people_in_the_teachers_column():
     log = SessionLog(episodes=2)
     for episode in (0, 1):

@@ -13,7 +13,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from conftest import EXE_DIR, wait_for
 from mtaps_ros.bag import qos
-from mtaps_ros.bag.qos import TOPICS as DESIGN_TOPICS
+from mtaps_ros.bag.qos import RECORDED as DESIGN_TOPICS   # the session topics and those beside them
 from mtaps_ros.bag.reader import BagReader
 
 PUBLISHER = Path(__file__).with_name("bag_publisher.py")
