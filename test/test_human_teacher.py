@@ -22,7 +22,8 @@ CONFIG = """
 /**:
   ros__parameters: {{map: env_a, seed: 0, trial: 0, gamma: 0.9, max_moves: 40}}
 env_node:
-  ros__parameters: {{mode: paced, rate: {rate}, episodes: {episodes}, start: {start}}}
+  ros__parameters: {{mode: paced, rate: {rate}, episodes: {episodes}, start: {start}, step_when: {step_when},
+                     feedback_timeout: {timeout}}}
 learner_node:
   ros__parameters: {{algorithm: dm_taps, tau: 0.1, theta: 0.1, f_init: fresh, update_f: identity}}
 """
@@ -30,9 +31,9 @@ KEYS_TOPIC = "/mtaps/teachers/{}/keys"
 EXIT = re.compile(r"EXIT=(\d+)")
 
 
-def write_config(tmp_path, rate=4.0, episodes=100000, start="now"):
-    config = tmp_path / f"paced_{rate}_{episodes}_{start}.yaml"
-    config.write_text(CONFIG.format(rate=rate, episodes=episodes, start=start))
+def write_config(tmp_path, rate=4.0, episodes=100000, start="now", step_when="tick", timeout=2.0):
+    config = tmp_path / f"paced_{rate}_{episodes}_{start}_{step_when}.yaml"
+    config.write_text(CONFIG.format(rate=rate, episodes=episodes, start=start, step_when=step_when, timeout=timeout))
     return config
 
 
@@ -302,6 +303,38 @@ def test_a_ready_start_then_pause_and_resume(tmp_path, ros_env, processes, tmux)
     assert "alice (human) joined at episode 0" in seen and "alice (human) +1 -1 undone 0" in seen
     print("\n".join(["mtaps watch:", seen,"screen waiting to start:", waiting_screen, "screen when started:", ready_screen,
                      "screen when paused:", paused_screen]))
+
+
+def test_step_when_judged_waits_for_the_persons_judgement_or_the_timeout(tmp_path, ros_env, processes, tmux):
+    """step_when: judged at 4 moves/s with a 3 s timeout: a move stays until the person judged it, so presses
+    1.2 s after each move each land on the move judged, and the next move comes only after the press (never
+    at the 0.25 s tick); with no press, the move stays the whole timeout."""
+    timeout = 3.0
+    config = write_config(tmp_path, step_when="judged", timeout=timeout)
+    with observing(ros_env) as log:
+        start_session(processes, config, log)
+        start_teacher(tmux, tmp_path, "alice")
+        joined(tmux, "alice", log)
+        judged = participant(tmux, delays=[1.2], presses=4)
+        wait_for(lambda: len([f for f in log.feedback if f["teacher_id"] == "alice"]) == 4, 10,
+                 message="the four presses")
+        alice = [f for f in log.feedback if f["teacher_id"] == "alice"]
+        assert [(f["episode"], f["step"]) for f in alice] == [move for move, _, _ in judged]
+        # after each judged move the next one came only once the press was in (1.2 s), never at the 0.25 s tick
+        stamps = {(t["episode"], t["step"]): t["stamp"] for t in log.transitions}
+        order = sorted(stamps)
+        for move, _, _ in judged[:-1]:
+            following = order[order.index(move) + 1]
+            assert stamps[following] - stamps[move] >= 1.1, (move, following, stamps[following] - stamps[move])
+        # no press: the move on screen stays the whole timeout (then the env moves on without a judgement)
+        last = max(stamps)
+        wait_for(lambda: len(log.transitions) >= len(stamps) + 2, 3 * timeout + 10, message="two unjudged moves")
+        stamps = {(t["episode"], t["step"]): t["stamp"] for t in log.transitions}
+        order = sorted(stamps)
+        after = order[order.index(last) + 1:order.index(last) + 3]
+        assert stamps[after[1]] - stamps[after[0]] >= timeout - 0.3, stamps
+        tmux.type("q")
+        wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")
 
 
 def test_session_end_reaches_the_person_who_leaves_and_is_merged(tmp_path, ros_env, processes, tmux):

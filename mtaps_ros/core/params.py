@@ -50,6 +50,9 @@ ENV_NODE = (
     Param("episodes", INTEGER, 40, "episodes a session runs", 1, 1_000_000),
     Param("start", STRING, "now", "paced mode: now, or ready: PAUSED at the first step until the experimenter "
           "starts (mtaps pace start) or every person teaching pressed r", choices=("now", "ready")),
+    Param("step_when", STRING, "tick", "paced mode: tick (a move every 1/rate s), or judged: a move stays until "
+          "every person teaching judged it, at least 1/rate and at most feedback_timeout s",
+          choices=("tick", "judged")),
 )
 
 LEARNER_NODE = (

@@ -87,7 +87,7 @@ class EnvNode(Node):
     def publish_state(self, phase):
         msg = EnvState(phase=phase, episode=self.episode, step=self.step, state=self.state,
                        episodes=self.p["episodes"], episode_reward=self.episode_reward,
-                       step_period=0.0 if self.lockstep else 1.0 / self.p["rate"])
+                       step_period=0.0 if self.lockstep else self.pace.step_period())
         if phase == protocol.FINISHED:       # the session's last step
             msg.episode, msg.step, msg.state = self.last.episode, self.last.step, self.last.next_state
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -145,6 +145,8 @@ class EnvNode(Node):
                              "named by no Action")
 
     def on_feedback(self, msg):
+        if self.pace.took_judgement(msg):
+            return
         if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:
             self.refusals.refuse("feedback", lambda: f"from {protocol.clean_text(msg.teacher_id)} for step "
                                  f"({msg.episode}, {msg.step}): the env is at ({self.episode}, {self.step})")
@@ -175,7 +177,7 @@ class EnvNode(Node):
         self.linger_check()
 
     def on_tick(self):
-        if self.pending is not None and not self.pace.paused:
+        if self.pending is not None and self.pace.may_step():
             self.apply_pending()
         self.linger_check()
 
@@ -189,6 +191,7 @@ class EnvNode(Node):
                          truncated=truncated, feedback_from=self.answered())
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pending, self.answers, self.last = None, set(), msg
+        self.pace.on_move()
         if done or truncated:
             self.episode, self.step, self.state, self.episode_reward = self.episode + 1, 0, grid.start, 0.0
         else:
@@ -220,7 +223,10 @@ class Pace:
     """A paced env's pause (EnvState PAUSED: no move is applied, the pending Action waits) from
     /mtaps/env/control: PAUSE and RESUME from anyone (`mtaps pace`), and with `start: ready` the session
     waits PAUSED at its first step until START, or until every person teaching (ARRIVE description "human")
-    said READY. A lockstep env steps on its teachers' answers and is never paused: the commands are refused."""
+    said READY. A lockstep env steps on its teachers' answers and is never paused: the commands are refused.
+    With `step_when: judged` a move stays until every person teaching sent a Feedback on it (the Transition
+    just published), for at least one tick (1/rate s) and at most feedback_timeout s; EnvState.step_period
+    then says the longest a move stays."""
 
     def __init__(self, env):
         self.env = env
@@ -228,10 +234,35 @@ class Pace:
         self.paused = self.paced and env.p["start"] == "ready"
         self.waiting_ready = self.paused
         self.people, self.ready = set(), set()
+        self.when_judged = self.paced and env.p["step_when"] == "judged"
+        self.judged, self.moved_at = set(), time.monotonic()     # who judged the last move, and when it came
         qos.subscription(env, PaceControl, "pace", self.on_control)
 
     def phase(self):
         return protocol.PAUSED if self.paused else protocol.RUNNING
+
+    def step_period(self):
+        period = 1.0 / self.env.p["rate"]
+        return max(period, self.env.p["feedback_timeout"]) if self.when_judged else period
+
+    def may_step(self):
+        """The next move may be applied at this tick: not paused, and (step_when: judged) the last move was
+        judged by every person teaching, or has stayed feedback_timeout s."""
+        return not self.paused and (not self.when_judged or self.people <= self.judged
+                                    or time.monotonic() - self.moved_at >= self.env.p["feedback_timeout"])
+
+    def on_move(self):
+        self.judged, self.moved_at = set(), time.monotonic()
+
+    def took_judgement(self, msg):
+        """A person's Feedback on the move just published (step_when: judged): counted here, not refused as
+        feedback on a step the env is no longer at."""
+        last = self.env.last
+        if not (self.when_judged and msg.teacher_id in self.people and last is not None) or (
+                msg.episode, msg.step, msg.state, msg.action) != (last.episode, last.step, last.state, last.action):
+            return False
+        self.judged.add(msg.teacher_id)
+        return True
 
     def on_teacher_event(self, msg):
         if msg.kind == TeacherEvent.ARRIVE and msg.description == "human":
