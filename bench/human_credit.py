@@ -4,6 +4,10 @@ terminal (tmux), judges a move when it appears, and presses a key a human reacti
 presses whose Feedback (read back from the recorded bag) names the move that was judged is printed per pace.
 
 Usage: .venv/bin/python bench/human_credit.py [--rates 2 0.5] [--delays 0.3 0.5 ... 1.5] [--presses 14]
+                                              [--step-when tick judged]
+
+Each pace runs in each `step_when` mode given: tick (a move every 1/rate s: the credit window decides) and
+judged (a move stays until the person judged it, at most feedback_timeout 3 s), one after the other.
 
 Real processes over DDS on a ROS_DOMAIN_ID of its own (LOCALHOST discovery): recorder, env_node (paced),
 learner_node, and the human teacher in a private tmux server. The screen is polled every 20 ms, so a
@@ -26,26 +30,26 @@ CONFIG = """
 /**:
   ros__parameters: {{map: env_b, seed: 0, trial: 0, gamma: 0.9, max_moves: 40}}
 env_node:
-  ros__parameters: {{mode: paced, rate: {rate}, episodes: 100000}}
+  ros__parameters: {{mode: paced, rate: {rate}, episodes: 100000, step_when: {step_when}, feedback_timeout: 3.0}}
 learner_node:
   ros__parameters: {{algorithm: dm_taps, tau: 0.1, theta: 0.3}}
 """
 
 
-def measure(rate, delays, presses, tmp):
+def measure(rate, delays, presses, tmp, step_when="tick"):
     from mtaps_ros.bag.session import load_session
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(tmp / "ros_log"), PYTHONUNBUFFERED="1")
-    config, bag = tmp / f"paced_{rate}.yaml", tmp / f"bag_{rate}"
-    config.write_text(CONFIG.format(rate=rate))
+    config, bag = tmp / f"paced_{rate}_{step_when}.yaml", tmp / f"bag_{rate}_{step_when}"
+    config.write_text(CONFIG.format(rate=rate, step_when=step_when))
     ros_args = ["--ros-args", "--params-file", str(config)]
     procs = []
 
     def start(*argv):
-        log = open(tmp / f"{Path(argv[0]).name}_{rate}.log", "w")
+        log = open(tmp / f"{Path(argv[0]).name}_{rate}_{step_when}.log", "w")
         procs.append(subprocess.Popen([str(a) for a in argv], env=env, stdin=subprocess.DEVNULL, stdout=log,
                                       stderr=subprocess.STDOUT, start_new_session=True))
-    pane = Tmux(tmp / f"tmux_{rate}.sock", env)
+    pane = Tmux(tmp / f"tmux_{rate}_{step_when}.sock", env)
     try:
         start(EXE_DIR / "recorder", "--ros-args", "-p", f"output:={bag}")
         start(EXE_DIR / "env_node", *ros_args)
@@ -75,12 +79,14 @@ def main():
     parser.add_argument("--delays", type=float, nargs="+", default=[0.3, 0.5, 0.7, 0.9, 1.1, 1.3, 1.5],
                         help="reaction delays in s, used in turn (0.3 to 1.5 by 0.2)")
     parser.add_argument("--presses", type=int, default=14, help="presses per pace (14)")
+    parser.add_argument("--step-when", nargs="+", default=["tick"], choices=("tick", "judged"),
+                        help="env_node step_when modes to measure each pace in (tick)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        for rate in args.rates:
-            judged, credited, hits = measure(rate, args.delays, args.presses, Path(tmp))
-            print(f"rate {rate:g} Hz: {sum(hits)} of {len(judged)} presses credited to the judged move "
-                  f"({len(credited)} Feedback received)")
+        for rate, step_when in ((rate, mode) for rate in args.rates for mode in args.step_when):
+            judged, credited, hits = measure(rate, args.delays, args.presses, Path(tmp), step_when)
+            print(f"rate {rate:g} Hz, step_when {step_when}: {sum(hits)} of {len(judged)} presses credited to the "
+                  f"judged move ({len(credited)} Feedback received)")
             for ((move, delay, _), got, hit) in zip(judged, credited + [None] * len(judged), hits + [False] * len(judged)):
                 print(f"  judged episode {move[0]} step {move[1]}, pressed {delay:.1f} s later: "
                       f"credited {got}{'' if hit else '  <- wrong'}")

@@ -18,15 +18,6 @@ def configure(parser):
     parser.add_argument("--sender", default="experimenter", help="who sends it, for the env's log (experimenter)")
 
 
-def env_hears(node, publisher, topic):
-    """The node that publishes /mtaps/env/state subscribes to the control topic, and our publisher is matched."""
-    from mtaps_ros import topics
-    envs = {(i.node_name, i.node_namespace) for i in node.get_publishers_info_by_topic(topics.ENV_STATE.name)}
-    readers = node.get_subscriptions_info_by_topic(topic)
-    return (any((r.node_name, r.node_namespace) in envs for r in readers)
-            and publisher.get_subscription_count() >= len(readers))
-
-
 def run(args):
     if not args.wait > 0:
         print(f"mtaps pace: --wait {args.wait}: give a positive number of seconds", file=sys.stderr)
@@ -38,6 +29,7 @@ def run(args):
     from mtaps_interfaces.msg import EnvState, PaceControl
     from mtaps_ros import protocol, topics
     from mtaps_ros.nodes import qos
+    from mtaps_ros.nodes.human_teacher import heard_by
 
     command = {"pause": PaceControl.PAUSE, "resume": PaceControl.RESUME, "start": PaceControl.START}[args.command]
     wanted = protocol.PAUSED if args.command == "pause" else protocol.RUNNING
@@ -56,7 +48,7 @@ def run(args):
             if states and states[-1].phase == protocol.FINISHED:
                 print("mtaps pace: the session is over", file=sys.stderr)
                 return 1
-            if not sent and env_hears(node, publisher, topics.PACE.name):
+            if not sent and heard_by(node, publisher, topics.PACE.name, topics.ENV_STATE.name):
                 msg = PaceControl(command=command, sender=args.sender)
                 msg.header.stamp = node.get_clock().now().to_msg()
                 publisher.publish(msg)

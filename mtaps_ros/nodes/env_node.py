@@ -5,7 +5,9 @@ gone (or after FINISHED_LINGER_S).
 
 Modes: lockstep steps once the present teachers' Feedback on the action came (or feedback_timeout passed),
 so that a seeded session is deterministic; paced applies one action a tick at `rate` Hz, a pace a person
-can follow, with whatever feedback came by then.
+can follow, with whatever feedback came by then. A paced env pauses and resumes (`mtaps pace`, on
+/mtaps/env/control), can wait for its people to be ready (`start: ready`) and can keep each move until the
+people teaching judged it (`step_when: judged`): the Pace class below.
 
 Every message is checked against the env's own step: an Action or Feedback for another step, state or
 action is refused and counted (a rate-limited warning names the field). The first valid Action of a step

@@ -4,9 +4,10 @@
 The screen states the task, the legend and the keys, and shows the grid with the robot (@) and its trail (*),
 its last move, the episode and its reward (the env's, the same for every teacher), how long the move stays
 (paced sessions), goals and holes, who else teaches, and your feedback. Press '+' (or '=') for a good move,
-'-' for a bad one, 'u' to undo your last key, 'q' to leave. A press is credited to the move you were
-judging: one drawn on your screen a reaction delay before it (credit_earliest to credit_latest seconds;
-the rule is in mtaps_ros/credit.py), not necessarily the one shown at the press.
+'-' for a bad one, 'u' to undo your last key, 'r' when you are ready (a session that waits for its people to
+be ready shows it: the env's `start: ready`), 'q' to leave. A paused session says so. A press is credited
+to the move you were judging: one drawn on your screen a reaction delay before it (credit_earliest to
+credit_latest seconds; the rule is in mtaps_ros/credit.py), not necessarily the one shown at the press.
 
 It sends ARRIVE (at the episode the env is in) once the learner hears it, so no early key is lost, and LEAVE
 when you quit (q, Ctrl-C, SIGTERM, or closing the terminal window: SIGHUP) or the session ends. An id that
@@ -54,6 +55,15 @@ SIGN = {1: "+1", -1: "-1"}
 def keys_topic(teacher_id):
     """The teacher's study log topic: every key pressed and what it became."""
     return f"/mtaps/teachers/{teacher_id}/keys"
+
+
+def heard_by(node, publisher, topic, reader_publishes):
+    """The node that publishes `reader_publishes` (the learner: its status; the env: its state) subscribes to
+    `topic`, and every discovered subscriber of `topic` is matched to `publisher`: a message sent now reaches it."""
+    readers_of = {(i.node_name, i.node_namespace) for i in node.get_publishers_info_by_topic(reader_publishes)}
+    readers = node.get_subscriptions_info_by_topic(topic)
+    return (any((r.node_name, r.node_namespace) in readers_of for r in readers)
+            and publisher.get_subscription_count() >= len(readers))
 
 
 def choose_id(given, parameter, node_name):
@@ -129,12 +139,8 @@ class HumanTeacher(Node):
             self.present.pop(msg.teacher_id, None)
 
     def learner_listening(self):
-        """The learner (the node publishing /mtaps/learner/status) subscribes to /mtaps/feedback and every
-        discovered feedback subscriber is matched to our publisher: a key sent now reaches the learner."""
-        learners = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic(topics.STATUS.name)}
-        readers = self.get_subscriptions_info_by_topic(topics.FEEDBACK.name)
-        return (any((r.node_name, r.node_namespace) in learners for r in readers)
-                and self.feedback.get_subscription_count() >= len(readers))
+        """The learner (the node publishing /mtaps/learner/status) hears our feedback: a key sent now reaches it."""
+        return heard_by(self, self.feedback, topics.FEEDBACK.name, topics.STATUS.name)
 
     def arrive_when_ready(self):
         """ARRIVE at the env's current episode, once the map, the env's state and the learner are there and
@@ -294,8 +300,8 @@ class HumanTeacher(Node):
         """READY to the env (PaceControl): a session with `start: ready` starts once every person said it."""
         why = (self.refusal() or ("the session is not waiting to start" if not self.waiting_to_start() else "")
                or ("you already said you are ready" if self.ready_sent else "")
-               or ("the env does not hear this teacher yet: press r again" if self.pace.get_subscription_count() == 0
-                   else ""))
+               or ("the env does not hear this teacher yet: press r again"
+                   if not heard_by(self, self.pace, topics.PACE.name, topics.ENV_STATE.name) else ""))
         if why:
             return self.ignore(key, now, why)
         msg = PaceControl(command=PaceControl.READY, sender=self.teacher_id)
