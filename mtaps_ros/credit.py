@@ -5,7 +5,11 @@ of the moves already drawn on the person's screen, by this rule (times on one mo
 1. delay of move k = press time - the time move k was first drawn. The candidates are the moves whose delay
    lies in the credit window [earliest, latest] (seconds; default 0.2-1.5 s, a human reaction range).
 2. Of the candidates, the one whose delay is closest to the middle of the window wins (ties: the earlier
-   move). One move is credited, not a share, because feedback is binary.
+   move). One move is credited, not a share, because feedback is binary. A move the person already judged
+   (a press credited to it stands) is passed over when another candidate is left: a person judges each move
+   once, so a new press is for a move not judged yet. It matters where a move stays until it is judged
+   (env_node `step_when: judged`): there the move before, replaced just after its press, is often nearer
+   the middle of the window than the one on screen.
 3. No candidate (a move shown for longer than the window, or a press sooner than `earliest` after the
    move on screen appeared): the move whose display interval, [drawn, next move drawn), overlaps the
    window [press - latest, press - earliest] the most (ties: the later move); when no interval overlaps
@@ -15,7 +19,7 @@ A move that was never drawn (replaced on screen before the screen was redrawn) i
 neither is one drawn after the press. Plain Python, no rclpy: the human teacher and its tests share it,
 and the bag readers share `standing` (an undo is not one more feedback: it takes a press back)."""
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Collection, Sequence
 
 
 @dataclass(frozen=True)
@@ -32,14 +36,17 @@ class CreditWindow:
         return (self.earliest + self.latest) / 2
 
 
-def credited_index(drawn_at: Sequence[float], pressed_at: float, window: CreditWindow) -> int | None:
+def credited_index(drawn_at: Sequence[float], pressed_at: float, window: CreditWindow,
+                   judged: Collection[int] = ()) -> int | None:
     """The index in `drawn_at` (the times the moves were first drawn, in drawing order) of the move a press
-    at `pressed_at` is credited to, by the rule of this module; None when no move was drawn before it."""
+    at `pressed_at` is credited to, by the rule of this module; None when no move was drawn before it.
+    `judged`: the indices of moves this person's standing presses are credited to."""
     shown = [i for i, t in enumerate(drawn_at) if t <= pressed_at]
     if not shown:
         return None
     delays = {i: pressed_at - drawn_at[i] for i in shown}
     candidates = [i for i in shown if window.earliest <= delays[i] <= window.latest]
+    candidates = [i for i in candidates if i not in judged] or candidates
     if candidates:
         return min(candidates, key=lambda i: (abs(delays[i] - window.middle), i))
     start, end = pressed_at - window.latest, pressed_at - window.earliest

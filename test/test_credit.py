@@ -29,6 +29,13 @@ def test_of_several_candidates_the_delay_nearest_the_middle_of_the_window_wins()
     assert credited_index(drawn, drawn[3] + 1.25, WINDOW) == 4      # 1.25 and 0.75 s ago: 0.75 is nearer 0.85
 
 
+def test_a_move_already_judged_is_passed_over_for_another_candidate_but_not_for_none():
+    drawn = [0.0, 0.6]                         # move 0 judged at 0.3 s, so it was replaced at the next tick
+    assert credited_index(drawn, 1.1, WINDOW) == 0                  # 1.1 s and 0.5 s ago: 1.1 is nearer 0.85
+    assert credited_index(drawn, 1.1, WINDOW, judged={0}) == 1      # judged already: the move on screen
+    assert credited_index([0.0, 5.0], 1.0, WINDOW, judged={0}) == 0  # the only candidate stays credited
+
+
 def test_a_move_never_drawn_or_drawn_after_the_press_is_never_credited():
     assert credited_index([], 5.0, WINDOW) is None
     assert credited_index([10.0], 5.0, WINDOW) is None

@@ -258,7 +258,9 @@ class HumanTeacher(Node):
 
     def judge(self, key, value, now):
         """Feedback on the move this press is credited to (mtaps_ros/credit.py), among the drawn ones."""
-        index = credited_index([drawn for _, drawn in self.moves], now, self.window)
+        pressed = {(press.episode, press.step) for press in self.presses}
+        judged = [i for i, (move, _) in enumerate(self.moves) if (move["episode"], move["step"]) in pressed]
+        index = credited_index([drawn for _, drawn in self.moves], now, self.window, judged)
         why = self.refusal() or ("no move on screen yet" if index is None else "")
         if why:
             return self.ignore(key, now, why)
