@@ -3,7 +3,7 @@
 Sends the command on /mtaps/env/control (mtaps_interfaces/msg/PaceControl) once env_node hears this
 command, and waits until the env's EnvState shows it: PAUSED after pause, RUNNING after resume or start
 (start: a session with `start: ready` that waits for its people). Exit 0 when the env shows it, 1 when no
-env answered within --wait seconds, 2 for bad input. The people teaching see PAUSED on their screens."""
+env answered within --wait seconds or the session is over or lockstep, 2 for bad input. The people teaching see PAUSED on their screens."""
 import sys
 import time
 
@@ -47,6 +47,10 @@ def run(args):
             executor.spin_once(timeout_sec=0.05)
             if states and states[-1].phase == protocol.FINISHED:
                 print("mtaps pace: the session is over", file=sys.stderr)
+                return 1
+            if states and states[-1].step_period == 0:
+                print("mtaps pace: the session is lockstep (it steps on its teachers' answers): only a paced "
+                      "session pauses", file=sys.stderr)
                 return 1
             if not sent and heard_by(node, publisher, topics.PACE.name, topics.ENV_STATE.name):
                 msg = PaceControl(command=command, sender=args.sender)

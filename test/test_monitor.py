@@ -84,3 +84,19 @@ def test_a_paced_session_shows_its_progress(tmp_path, ros_env):
     progress = [line for line in done.stderr.splitlines() if " steps/s, episode reward " in line]
     assert progress and any("perfect (oracle) +" in line for line in progress), done.stderr
     assert "perfect (oracle) joined at episode 0" in done.stderr
+
+
+def test_mtaps_pace_says_why_it_could_not(ros_env, processes, tmp_path):
+    """No env on the domain: exit 1 after --wait, one line; a lockstep session does not pause; bad input: 2."""
+    def pace(*args):
+        done = subprocess.run([VENV / "bin" / "mtaps", "pace", *args], env=ros_env, capture_output=True,
+                              text=True, timeout=60)
+        return done.returncode, done.stderr.strip()
+    code, said = pace("pause", "--wait", "1")
+    assert code == 1 and said == "mtaps pace: no env_node on this ROS_DOMAIN_ID heard pause within 1 s"
+    assert pace("pause", "--wait", "0")[0] == 2 and pace("stop")[0] == 2
+    config = tmp_path / "lockstep.yaml"
+    config.write_text(PACED.replace("mode: paced, rate: 8.0", "mode: lockstep"))
+    processes.node("env_node", "--ros-args", "--params-file", config)
+    code, said = pace("pause", "--wait", "20")
+    assert code == 1 and "the session is lockstep" in said and "Traceback" not in said
