@@ -48,6 +48,23 @@ def test_progress_counts_undo_and_late_presses_and_warns():
     assert "the session is over" in lines[2] and "| no teacher |" in lines[-1]
 
 
+def test_progress_tells_a_session_waiting_to_start_paused_and_resumed_and_a_pause_is_no_stall():
+    progress = Progress(started=0.0)
+    progress.on_state(state(0, 0, phase=1), 1.0)
+    assert "the session is paused: `mtaps pace start`" in progress.take_lines(1.0)[0]
+    progress.on_state(state(0, 0), 2.0)
+    progress.on_state(state(0, 1), 2.5)
+    progress.on_state(state(0, 1, phase=1), 3.0)
+    lines = progress.take_lines(9.0)            # paused 6 s: 12 step periods, and no stall warning
+    assert lines[:2] == ["[    2.0 s] the session is running at episode 0 step 0",
+                         "[    3.0 s] the session is paused at episode 0 step 1"]
+    assert len(lines) == 3 and " paused, " in lines[-1]
+    progress.on_state(state(0, 1), 9.0)         # resumed at the same step: not a stall either
+    lines = progress.take_lines(9.5)
+    assert lines[0] == "[    9.0 s] the session is running at episode 0 step 1" and len(lines) == 2
+    assert "warning: no step for 2.5 s" in progress.take_lines(11.5)[0]
+
+
 def test_summary_credits_people_in_the_teachers_column():
     log = SessionLog(episodes=2)
     for episode in (0, 1):
@@ -67,3 +84,19 @@ def test_a_paced_session_shows_its_progress(tmp_path, ros_env):
     progress = [line for line in done.stderr.splitlines() if " steps/s, episode reward " in line]
     assert progress and any("perfect (oracle) +" in line for line in progress), done.stderr
     assert "perfect (oracle) joined at episode 0" in done.stderr
+
+
+def test_mtaps_pace_says_why_it_could_not(ros_env, processes, tmp_path):
+    """No env on the domain: exit 1 after --wait, one line; a lockstep session does not pause; bad input: 2."""
+    def pace(*args):
+        done = subprocess.run([VENV / "bin" / "mtaps", "pace", *args], env=ros_env, capture_output=True,
+                              text=True, timeout=60)
+        return done.returncode, done.stderr.strip()
+    code, said = pace("pause", "--wait", "1")
+    assert code == 1 and said == "mtaps pace: no env_node on this ROS_DOMAIN_ID heard pause within 1 s"
+    assert pace("pause", "--wait", "0")[0] == 2 and pace("stop")[0] == 2
+    config = tmp_path / "lockstep.yaml"
+    config.write_text(PACED.replace("mode: paced, rate: 8.0", "mode: lockstep"))
+    processes.node("env_node", "--ros-args", "--params-file", config)
+    code, said = pace("pause", "--wait", "20")
+    assert code == 1 and "the session is lockstep" in said and "Traceback" not in said

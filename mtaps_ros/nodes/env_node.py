@@ -5,7 +5,9 @@ gone (or after FINISHED_LINGER_S).
 
 Modes: lockstep steps once the present teachers' Feedback on the action came (or feedback_timeout passed),
 so that a seeded session is deterministic; paced applies one action a tick at `rate` Hz, a pace a person
-can follow, with whatever feedback came by then.
+can follow, with whatever feedback came by then. A paced env pauses and resumes (`mtaps pace`, on
+/mtaps/env/control), can wait for its people to be ready (`start: ready`) and can keep each move until the
+people teaching judged it (`step_when: judged`): nodes/env_pace.py.
 
 Every message is checked against the env's own step: an Action or Feedback for another step, state or
 action is refused and counted (a rate-limited warning names the field). The first valid Action of a step
@@ -23,6 +25,7 @@ from mtaps_ros.core import params as table
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import BatchedGrid, MapError, env_step, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
+from mtaps_ros.nodes.env_pace import Pace
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, TeacherEvent, Transition
@@ -68,8 +71,9 @@ class EnvNode(Node):
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.tick = self.create_timer(TIMEOUT_CHECK_PERIOD_S if self.lockstep else 1.0 / self.p["rate"],
                                       self.on_timeout_check if self.lockstep else self.on_tick)
+        self.pace = Pace(self)
         self.publish_info()
-        self.publish_state(protocol.RUNNING)
+        self.publish_state(self.pace.phase())
 
     def on_parameters_set(self, changed):
         """rate and feedback_timeout set at run time (runtime.LiveParameters): the next tick, the next wait."""
@@ -88,7 +92,7 @@ class EnvNode(Node):
     def publish_state(self, phase):
         msg = EnvState(phase=phase, episode=self.episode, step=self.step, state=self.state,
                        episodes=self.p["episodes"], episode_reward=self.episode_reward,
-                       step_period=0.0 if self.lockstep else 1.0 / self.p["rate"])
+                       step_period=0.0 if self.lockstep else self.pace.step_period())
         if phase == protocol.FINISHED:       # the session's last step
             msg.episode, msg.step, msg.state = self.last.episode, self.last.step, self.last.next_state
         msg.header.stamp = self.get_clock().now().to_msg()
@@ -134,6 +138,7 @@ class EnvNode(Node):
         """An arrival: its Feedback may reach the env before the first Action that names it."""
         if msg.kind == TeacherEvent.ARRIVE:
             self.listen_to([msg.teacher_id])
+        self.pace.on_teacher_event(msg)
 
     def listen_to(self, teacher_ids):
         for teacher_id in teacher_ids:
@@ -145,6 +150,8 @@ class EnvNode(Node):
                              "named by no Action")
 
     def on_feedback(self, msg):
+        if self.pace.took_judgement(msg):
+            return
         if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:
             self.refusals.refuse("feedback", lambda: f"from {protocol.clean_text(msg.teacher_id)} for step "
                                  f"({msg.episode}, {msg.step}): the env is at ({self.episode}, {self.step})")
@@ -175,7 +182,7 @@ class EnvNode(Node):
         self.linger_check()
 
     def on_tick(self):
-        if self.pending is not None:
+        if self.pending is not None and self.pace.may_step():
             self.apply_pending()
         self.linger_check()
 
@@ -188,6 +195,7 @@ class EnvNode(Node):
                          truncated=truncated, feedback_from=self.answered())
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pending, self.answers, self.last = None, set(), msg
+        self.pace.on_move()
         if done or truncated:
             self.episode, self.step, self.state, self.episode_reward = self.episode + 1, 0, grid.start, 0.0
         else:
@@ -199,7 +207,7 @@ class EnvNode(Node):
             self.publish_state(protocol.FINISHED)
             self.get_logger().info(f"all {self.p['episodes']} episodes done: FINISHED")
         else:
-            self.publish_state(protocol.RUNNING)
+            self.publish_state(self.pace.phase())
 
     def linger_check(self):
         """After FINISHED: exit once no learner publishes actions any more, or after FINISHED_LINGER_S."""

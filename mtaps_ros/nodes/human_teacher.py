@@ -4,9 +4,10 @@
 The screen states the task, the legend and the keys, and shows the grid with the robot (@) and its trail (*),
 its last move, the episode and its reward (the env's, the same for every teacher), how long the move stays
 (paced sessions), goals and holes, who else teaches, and your feedback. Press '+' (or '=') for a good move,
-'-' for a bad one, 'u' to undo your last key, 'q' to leave. A press is credited to the move you were
-judging: one drawn on your screen a reaction delay before it (credit_earliest to credit_latest seconds;
-the rule is in mtaps_ros/credit.py), not necessarily the one shown at the press.
+'-' for a bad one, 'u' to undo your last key, 'r' when you are ready (a session that waits for its people to
+be ready shows it: the env's `start: ready`), 'q' to leave. A paused session says so. A press is credited
+to the move you were judging: one drawn on your screen a reaction delay before it (credit_earliest to
+credit_latest seconds; the rule is in mtaps_ros/credit.py), not necessarily the one shown at the press.
 
 It sends ARRIVE (at the episode the env is in) once the learner hears it, so no early key is lost, and LEAVE
 when you quit (q, Ctrl-C, SIGTERM, or closing the terminal window: SIGHUP) or the session ends. An id that
@@ -26,14 +27,18 @@ from mtaps_ros.core import params as table
 from mtaps_ros.credit import CreditWindow, credited_index
 from mtaps_ros.nodes import qos, runtime, terminal
 from mtaps_ros.nodes.presence import Presence
-from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, TeacherEvent, Transition
+from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, PaceControl, TeacherEvent, Transition
 
 PARAMS = table.HUMAN_TEACHER
 DEFAULT_NODE_NAME = "human_teacher"
 VALUES = {"+": 1, "=": 1, "-": -1}
 UNDO_KEYS = ("u", "\x7f", "\x08")         # u, Backspace (DEL or ^H)
 LEAVE_KEYS = ("q",)
-KEY_HELP = "Keys:   + or = good move   - bad move   u undo your last key   q leave"
+READY_KEYS = ("r",)
+KEY_HELP = "Keys:   + or = good move   - bad move   u undo your last key   r ready   q leave"
+READY_WAIT = "PAUSED: the session starts when everyone is ready. Press r when you are ready."
+READY_SENT = "PAUSED: you said you are ready; waiting for the others or the experimenter to start."
+PAUSED = "PAUSED by the experimenter: the robot waits. Your keys still count for the moves shown."
 KEY_POLL_S = 0.05
 READY_POLL_S = 0.1
 OUTCOME_HOLD_S = 3.0          # a goal, a hole or the end of an episode stays announced this long
@@ -50,6 +55,15 @@ SIGN = {1: "+1", -1: "-1"}
 def keys_topic(teacher_id):
     """The teacher's study log topic: every key pressed and what it became."""
     return f"/mtaps/teachers/{teacher_id}/keys"
+
+
+def heard_by(node, publisher, topic, reader_publishes):
+    """The node that publishes `reader_publishes` (the learner: its status; the env: its state) subscribes to
+    `topic`, and every discovered subscriber of `topic` is matched to `publisher`: a message sent now reaches it."""
+    readers_of = {(i.node_name, i.node_namespace) for i in node.get_publishers_info_by_topic(reader_publishes)}
+    readers = node.get_subscriptions_info_by_topic(topic)
+    return (any((r.node_name, r.node_namespace) in readers_of for r in readers)
+            and publisher.get_subscription_count() >= len(readers))
 
 
 def choose_id(given, parameter, node_name):
@@ -88,10 +102,12 @@ class HumanTeacher(Node):
         self.status = "connecting: waiting for the session (env and learner) ..."
         self.presence = None          # created at ARRIVE
         self.session_over = False
+        self.ready_sent = False       # READY sent to a session waiting for its people
         self.finished = False
         self.worked = False           # a callback ran since the loop last looked
         self.feedback = qos.publisher(self, Feedback, "feedback")
         self.key_log = self.create_publisher(KeyPress, keys_topic(self.teacher_id), KEYS_QOS)
+        self.pace = qos.publisher(self, PaceControl, "pace")
         qos.subscription(self, EnvInfo, "env_info", self.took(self.on_env_info))
         qos.subscription(self, EnvState, "env_state", self.took(self.on_env_state))
         qos.subscription(self, Transition, "transition", self.took(self.on_transition))
@@ -123,12 +139,8 @@ class HumanTeacher(Node):
             self.present.pop(msg.teacher_id, None)
 
     def learner_listening(self):
-        """The learner (the node publishing /mtaps/learner/status) subscribes to /mtaps/feedback and every
-        discovered feedback subscriber is matched to our publisher: a key sent now reaches the learner."""
-        learners = {(i.node_name, i.node_namespace) for i in self.get_publishers_info_by_topic(topics.STATUS.name)}
-        readers = self.get_subscriptions_info_by_topic(topics.FEEDBACK.name)
-        return (any((r.node_name, r.node_namespace) in learners for r in readers)
-                and self.feedback.get_subscription_count() >= len(readers))
+        """The learner (the node publishing /mtaps/learner/status) hears our feedback: a key sent now reaches it."""
+        return heard_by(self, self.feedback, topics.FEEDBACK.name, topics.STATUS.name)
 
     def arrive_when_ready(self):
         """ARRIVE at the env's current episode, once the map, the env's state and the learner are there and
@@ -211,6 +223,9 @@ class HumanTeacher(Node):
             view.episode, view.episodes, view.episode_reward = env.episode, env.episodes, env.episode_reward
             if env.step_period > 0 and env.phase == EnvState.RUNNING:
                 view.countdown, view.step_period = env.step_period - (now - self.env_at), env.step_period
+            elif env.phase == EnvState.PAUSED:
+                view.pace_note = (PAUSED if not self.waiting_to_start() else READY_SENT if self.ready_sent
+                                  else READY_WAIT)
         view.outcome = self.outcome if now < self.outcome_until or self.session_over else ""
         view.others = tuple(t if d == "human" else f"{t} (oracle)" for t, d in sorted(self.present.items())
                             if t != self.teacher_id)
@@ -228,8 +243,10 @@ class HumanTeacher(Node):
             self.judge(key, VALUES[key], now)
         elif key in UNDO_KEYS:
             self.undo(key, now)
+        elif key in READY_KEYS:
+            self.say_ready(key, now)
         else:
-            self.ignore(key, now, "not a key of this teacher (+ = - u q)")
+            self.ignore(key, now, "not a key of this teacher (+ = - u r q)")
 
     def refusal(self):
         """Why no feedback can be sent now, or ''."""
@@ -241,7 +258,9 @@ class HumanTeacher(Node):
 
     def judge(self, key, value, now):
         """Feedback on the move this press is credited to (mtaps_ros/credit.py), among the drawn ones."""
-        index = credited_index([drawn for _, drawn in self.moves], now, self.window)
+        pressed = {(press.episode, press.step) for press in self.presses}
+        judged = [i for i, (move, _) in enumerate(self.moves) if (move["episode"], move["step"]) in pressed]
+        index = credited_index([drawn for _, drawn in self.moves], now, self.window, judged)
         why = self.refusal() or ("no move on screen yet" if index is None else "")
         if why:
             return self.ignore(key, now, why)
@@ -273,6 +292,26 @@ class HumanTeacher(Node):
         self.counts["undone"] += 1
         self.last_key = f"last key '{key}': undid your {SIGN[press.value]} for episode {press.episode} step {press.step}"
         self.log_key(key, now, KeyPress.UNDO, sent=msg)
+
+    def waiting_to_start(self):
+        """The env is PAUSED at the session's first step: it waits for its people to be ready (start: ready)."""
+        env = self.env
+        return env is not None and env.phase == EnvState.PAUSED and (env.episode, env.step) == (0, 0)
+
+    def say_ready(self, key, now):
+        """READY to the env (PaceControl): a session with `start: ready` starts once every person said it."""
+        why = (self.refusal() or ("the session is not waiting to start" if not self.waiting_to_start() else "")
+               or ("you already said you are ready" if self.ready_sent else "")
+               or ("the env does not hear this teacher yet: press r again"
+                   if not heard_by(self, self.pace, topics.PACE.name, topics.ENV_STATE.name) else ""))
+        if why:
+            return self.ignore(key, now, why)
+        msg = PaceControl(command=PaceControl.READY, sender=self.teacher_id)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pace.publish(msg)
+        self.ready_sent = True
+        self.last_key = f"last key '{key}': you said you are ready"
+        self.log_key(key, now, KeyPress.READY)
 
     def ignore(self, key, now, reason):
         self.last_key = f"last key '{terminal.sanitise(key)}': ignored, {reason}"

@@ -12,7 +12,7 @@ from mtaps_ros.protocol import ARRIVE, EVENT_CODES, EVENT_NAMES
 
 TRANSITION_FIELDS = ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated",
                      "feedback_from")
-FEEDBACK_FIELDS = ("teacher_id", "episode", "step", "state", "action", "value")
+FEEDBACK_FIELDS = ("teacher_id", "episode", "step", "state", "action", "value", "retraction")
 
 
 class SessionObserver(Node):
