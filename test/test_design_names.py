@@ -161,11 +161,11 @@ def test_the_topics_table_is_topics_py():
         cells = [cell.strip() for cell in line.strip("|").split("|")]
         if len(cells) == 3 and cells[0].startswith("`/mtaps/") and "<id>" not in cells[0]:
             rows[cells[0].strip("`")] = cells
-    table_topics = [*topics.BY_KEY.values(), topics.PARAMETER_CHANGES]
+    table_topics = [*topics.BY_KEY.values(), *topics.BESIDE.values(), topics.PARAMETER_CHANGES]
     assert set(rows) == {topic.name for topic in table_topics}
     for topic in table_topics:
         _, type_name, qos = rows[topic.name]
-        assert type_name.strip("`") == topic.type_name, topic.name
+        assert type_name.split()[0].strip("`") == topic.type_name, topic.name
         assert qos.startswith("reliable, " + ("transient_local" if topic.transient_local else "volatile")), topic.name
         assert re.search(rf"depth {topic.depth}\b", qos), f"{topic.name}: {qos}, topics.py: depth {topic.depth}"
 
