@@ -4,7 +4,9 @@
 node with `--ros-args --params-file CONFIG`, runs `mtaps.episodes` episodes, stops the processes by pid
 (teachers first, so their LEAVE is merged and saved) and prints the reward of each episode, the teachers
 seen and the feedback counts. Human teachers join from other terminals with `mtaps teach --id NAME`.
-With --record DIR the recorder node writes the session's bag to DIR."""
+With --record DIR the recorder node writes the session's bag to DIR. Teacher messages are authenticated
+(mtaps_ros/session_auth.py): the session makes its oracles' keys, in a temporary keystore unless
+--keystore DIR is given."""
 import json
 import shutil
 import signal
@@ -17,6 +19,7 @@ from pathlib import Path
 
 from mtaps_ros.monitor import watch_paced
 from mtaps_ros.nodes.runtime import StopRequest, shown
+from mtaps_ros.session_auth import SessionAuthError, session_auth
 
 EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
 EVENT_NAMES = {0: "ARRIVE", 1: "LEAVE", 2: "LOST"}
@@ -40,29 +43,34 @@ def configure(parser):
     parser.add_argument("--timeout", type=float, default=600.0, help="give up after this many seconds (600)")
     parser.add_argument("--logs", metavar="DIR", help="keep each node's output in DIR/<node>.log (default: a "
                                                       "temporary folder, kept only when the session fails)")
+    parser.add_argument("--keystore", metavar="DIR", help="the teachers' keys: a key is made here for every oracle "
+                                                          "and person without one (default: a temporary keystore)")
 
 
 def recorder_command(record_dir):
     return "recorder", [EXE_DIR / "recorder", "--ros-args", "-p", f"output:={record_dir}"]
 
 
-def learner_command(config_path, teachers, recording):
+def learner_command(config_path, teachers, recording, auth=None):
     """The learner waits for the ARRIVE of `teachers` and for its status subscribers: this session's observer,
     and the recorder when `recording`."""
     wait = ["-p", f"wait_for_teachers:=[{', '.join(teachers)}]"] if teachers else []
     return "learner_node", [EXE_DIR / "learner_node", "--ros-args", "--params-file", str(config_path), *wait,
-                            "-p", f"wait_for_subscribers:={2 if recording else 1}"]
+                            "-p", f"wait_for_subscribers:={2 if recording else 1}",
+                            *(auth.node_args() if auth else [])]
 
 
-def node_commands(config_path, config, record_dir=None):
+def node_commands(config_path, config, record_dir=None, auth=None):
     """[(name, argv)] of the session's processes in start order: the recorder first so it misses nothing,
     the learner last, because it starts the first episode as soon as its teachers have arrived."""
     ros_args = ["--ros-args", "--params-file", str(config_path)]
     commands = [recorder_command(record_dir)] if record_dir else []
-    commands.append(("env_node", [EXE_DIR / "env_node", *ros_args, "-p", f"episodes:={config.episodes}"]))
-    commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}"])
+    commands.append(("env_node", [EXE_DIR / "env_node", *ros_args, "-p", f"episodes:={config.episodes}",
+                                  *(auth.env_args() if auth else [])]))
+    commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}",
+                            *(auth.teacher_args(teacher) if auth else [])])
                  for teacher in config.session_teachers]
-    commands.append(learner_command(config_path, list(config.session_teachers), bool(record_dir)))
+    commands.append(learner_command(config_path, list(config.session_teachers), bool(record_dir), auth))
     return commands
 
 
@@ -180,8 +188,9 @@ def status_dict(msg):
     return row
 
 
-def make_observer(log, context=None):
-    """An rclpy node that fills `log` from the session's topics."""
+def make_observer(log, context=None, admit=lambda kind, msg: True):
+    """An rclpy node that fills `log` from the session's topics; teacher messages only when `admit(kind, msg)`
+    (the session's gate: what the learner refuses is not credited to anybody in the summary either)."""
     from rclpy.node import Node
     from mtaps_interfaces.msg import Feedback, LearnerStatus, TeacherEvent, Transition
     from mtaps_ros.nodes import qos
@@ -191,10 +200,12 @@ def make_observer(log, context=None):
     qos.subscription(node, Transition, "transition", lambda m: log.add_transition(message_dict(
         m, ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated", "feedback_from")),
         stamp_seconds(m.header.stamp)))
-    qos.subscription(node, Feedback, "feedback", lambda m: log.feedback.append(message_dict(
+    qos.subscription(node, Feedback, "feedback", lambda m: admit("feedback", m) and log.feedback.append(message_dict(
         m, ("teacher_id", "episode", "step", "state", "action", "value"))))
 
     def on_event(msg):
+        if msg.kind != TeacherEvent.LOST and not admit("teacher_event", msg):
+            return              # LOST is the learner's, never a teacher's
         row = message_dict(msg, ("teacher_id", "episode", "leave_episode", "description"))
         log.events.append(dict(row, kind=EVENT_NAMES.get(msg.kind, str(msg.kind)),
                                stamp=stamp_seconds(msg.header.stamp)))
@@ -277,8 +288,8 @@ class Supervisor:
     FINISH_GRACE_S = 5.0            # an env or learner that ended by itself: time for the session's last status
     LOST_FALLBACK_S = 3.0
 
-    def __init__(self, children, log, config_path, config, record_dir=None, send_leave=None):
-        self.children, self.log, self.config, self.send_leave = children, log, config, send_leave
+    def __init__(self, children, log, config_path, config, record_dir=None, send_leave=None, auth=None):
+        self.children, self.log, self.config, self.send_leave, self.auth = children, log, config, send_leave, auth
         self.dead_teachers = {}     # teacher id -> (events seen at its death, when the session sends its LEAVE)
         self.config_path, self.record_dir = config_path, record_dir
         self.notes = []             # one line per thing that happened, printed as it happens
@@ -345,7 +356,7 @@ class Supervisor:
         argv = self.children.commands[name]
         if name == "learner_node":
             teachers = [t for t in self.config.session_teachers if self.children.running(t)]
-            argv = learner_command(self.config_path, teachers, bool(self.bag_parts))[1]
+            argv = learner_command(self.config_path, teachers, bool(self.bag_parts), self.auth)[1]
         self.children.start(name, argv)
         self.resuming = (name, episode, len(self.log.transitions), time.monotonic() + self.RESUME_TIMEOUT_S)
         self.note(f"{name} died ({exit_text(code)}) at episode {episode}: restarted once to resume from the "
@@ -393,14 +404,19 @@ def discovered(observer, config):
             and observer.count_publishers("/mtaps/feedback") >= len(config.session_teachers))
 
 
-def leave_sender(node):
-    """send_leave(teacher_id, episode): a LEAVE on behalf of a teacher whose process died."""
+def leave_sender(node, auth=None):
+    """send_leave(teacher_id, episode): a LEAVE on behalf of a teacher whose process died, signed with its key
+    when the session has it."""
     from mtaps_interfaces.msg import TeacherEvent
     from mtaps_ros.nodes import convert, qos
+    from mtaps_ros.nodes.admission import sign_message
     events = qos.publisher(node, TeacherEvent, "teacher_events")
-    return lambda teacher_id, episode: events.publish(convert.teacher_event(
-        teacher_id, TeacherEvent.LEAVE, episode, node.get_clock().now().to_msg(),
-        description="sent by mtaps session: the teacher's process died"))
+
+    def send(teacher_id, episode):
+        msg = convert.teacher_event(teacher_id, TeacherEvent.LEAVE, episode, node.get_clock().now().to_msg(),
+                                    description="sent by mtaps session: the teacher's process died")
+        events.publish(sign_message(auth.leave_signer(teacher_id) if auth else None, "teacher_event", msg))
+    return send
 
 
 def start_problem(children, otherwise):
@@ -436,6 +452,11 @@ def run(args):
     except ConfigError as error:
         print(f"mtaps session: {shown(error)}", file=sys.stderr)
         return 2
+    try:
+        auth = session_auth(config, args.keystore)
+    except SessionAuthError as error:
+        print(f"mtaps session: {shown(error)}", file=sys.stderr)
+        return 2
     log = SessionLog(config.episodes)
     log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")
     Path(log_dir).mkdir(parents=True, exist_ok=True)
@@ -444,7 +465,8 @@ def run(args):
     # session still stops its nodes by pid; SIGINT counts also when the session was started with it ignored.
     stop = StopRequest()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    observer = make_observer(log)
+    gate = auth.observer_gate(lambda line: print(f"mtaps session: {line}", file=sys.stderr, flush=True))
+    observer = make_observer(log, admit=lambda kind, msg: auth.admit(gate, kind, msg))
     executor = SingleThreadedExecutor()
     executor.add_node(observer)
     watch_paced(executor, config)       # the experimenter's view while a paced session runs (mtaps_ros/monitor.py)
@@ -452,7 +474,7 @@ def run(args):
     problem, supervisor = None, None
     try:
         config_path = Path(args.config).resolve()
-        for name, argv in node_commands(config_path, config, args.record):
+        for name, argv in node_commands(config_path, config, args.record, auth):
             if name == "learner_node" and not spin_until(
                     executor, lambda: discovered(observer, config) or children.failed(), DISCOVERY_TIMEOUT_S, stop):
                 problem = start_problem(children, f"the env and teacher nodes were not discovered within "
@@ -465,7 +487,8 @@ def run(args):
                 problem = start_problem(children, f"the recorder did not subscribe within {DISCOVERY_TIMEOUT_S:.0f} s")
                 break
         if problem is None:
-            supervisor = Supervisor(children, log, config_path, config, args.record, leave_sender(observer))
+            supervisor = Supervisor(children, log, config_path, config, args.record, leave_sender(observer, auth),
+                                    auth=auth)
             spin_until(executor, lambda: log.complete or supervisor.must_stop(), args.timeout, stop)
             finished = log.complete or supervisor.learner_finished
             if finished:        # the env's FINISHED reaches the teachers: each says LEAVE and exits by itself
@@ -485,7 +508,9 @@ def run(args):
         rclpy.try_shutdown()
         if supervisor is not None:
             supervisor.repair_dead_parts()
+        auth.close()
     print(f"session {args.config}: " + log.summary(seconds))
+    print("\n" + auth.summary(gate))
     if args.json:
         Path(args.json).write_text(json.dumps(log.to_json()) + "\n")
     if problem:

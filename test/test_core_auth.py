@@ -14,7 +14,7 @@ from mtaps_ros.core.auth import (REPLAY_WINDOW, AllowList, KeystoreError, Secret
 
 MTAPS = [sys.prefix + "/bin/mtaps"]
 NONCE = "session-7f3a"
-FEEDBACK = {"episode": 3, "step": 5, "state": 7, "action": 1, "value": -1}
+FEEDBACK = {"episode": 3, "step": 5, "state": 7, "action": 1, "value": -1, "moves_late": 2, "retraction": True}
 
 
 def signed(signer, message_kind="feedback", **fields):
@@ -92,7 +92,7 @@ def test_canonical_encoding_is_exact():
     fields = dict(FEEDBACK, teacher_id="al", sequence=258)
     expected = (b"mtaps-auth-v1\0" + b"\0\0\0\x08feedback" + b"\0\0\0\x0csession-7f3a" + b"\0\0\0\x02al"
                 + (258).to_bytes(8, "big") + (3).to_bytes(4, "big") + (5).to_bytes(4, "big")
-                + (7).to_bytes(4, "big") + b"\x01" + b"\xff")
+                + (7).to_bytes(4, "big") + b"\x01" + b"\xff" + (2).to_bytes(4, "big") + b"\x01")
     assert canonical_bytes("feedback", NONCE, fields) == expected
 
 

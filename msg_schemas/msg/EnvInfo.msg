@@ -11,3 +11,5 @@ uint32 max_moves
 float64 gamma
 # True Q by value iteration with gamma: rows*cols x num_actions, row-major.
 float64[] true_q
+# The session's nonce for teacher message tags (docs/security.md): 32 random hex digits per session.
+string session_nonce

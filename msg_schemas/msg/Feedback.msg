@@ -18,3 +18,7 @@ uint32 moves_late
 # An undo: this message takes back the teacher's earlier Feedback on the same (episode, step, state, action)
 # by carrying the opposite value, so F (a sum of values) is exactly as before that Feedback.
 bool retraction
+# Authentication (docs/security.md): this teacher's number for its Feedback, increasing; 0 = unsigned.
+uint64 sequence
+# HMAC-SHA256 over the canonical encoding of the fields (docs/security.md); all zero = unsigned.
+uint8[32] tag

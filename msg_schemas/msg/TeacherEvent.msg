@@ -13,3 +13,8 @@ uint32 episode
 uint32 leave_episode
 # What the teacher is: the YAML of an oracle's model, or "human".
 string description
+# Authentication (docs/security.md): this teacher's number for its TeacherEvents, increasing; 0 = unsigned
+# (the learner's LOST and re-admission ARRIVE are unsigned: it is not the teacher).
+uint64 sequence
+# HMAC-SHA256 over the canonical encoding of the fields (docs/security.md); all zero = unsigned.
+uint8[32] tag

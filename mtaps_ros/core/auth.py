@@ -41,10 +41,14 @@ REPLAY_WINDOW = 64
 # kind -> ((field, type), ...): the signed fields of each message, in encoding order (beside teacher_id,
 # sequence and the nonce). Types: u8, i8, u32 (as in the .msg files), str.
 MESSAGE_FIELDS = {
-    "feedback": (("episode", "u32"), ("step", "u32"), ("state", "u32"), ("action", "u8"), ("value", "i8")),
+    "feedback": (("episode", "u32"), ("step", "u32"), ("state", "u32"), ("action", "u8"), ("value", "i8"),
+                 ("moves_late", "u32"), ("retraction", "u8")),
     "teacher_event": (("kind", "u8"), ("episode", "u32"), ("leave_episode", "u32"), ("description", "str")),
 }
 _FORMATS = {"u8": ">B", "i8": ">b", "u32": ">I", "u64": ">Q"}
+# Every field a gate reads from a message: the signed ones, and the tag.
+GATED_FIELDS = {kind: ("teacher_id", "sequence", "tag") + tuple(name for name, _ in fields)
+                for kind, fields in MESSAGE_FIELDS.items()}
 
 
 class KeystoreError(Exception):
@@ -85,6 +89,17 @@ def _encode(value, kind: str) -> bytes:
         data = str(value).encode("utf-8")
         return struct.pack(">I", len(data)) + data
     return struct.pack(_FORMATS[kind], int(value))
+
+
+def message_fields(kind: str, msg) -> dict:
+    """The fields a tag covers, and the tag, read off a message object (a ROS message or a decoded one): what
+    the gate and the scorer check. A field the message lacks (a bag recorded before authentication) is None."""
+    return {name: getattr(msg, name, None) for name in GATED_FIELDS[kind]}
+
+
+def new_nonce() -> str:
+    """A session's nonce: 32 random hex digits (what EnvInfo.session_nonce carries)."""
+    return secrets.token_hex(16)
 
 
 def canonical_bytes(kind: str, nonce: str, fields: Mapping) -> bytes:

@@ -2,7 +2,7 @@
 
 Every refusal is a ConfigError naming the file, the key and what is allowed."""
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import yaml
@@ -53,6 +53,8 @@ class Config:
     conditions: dict  # name -> Condition
     other_sections: dict  # sections of nodes this loader does not know, left as they are
     move_cost_on_terminal: bool = False
+    auth: dict = field(default_factory=dict)  # the /** section's auth keys (authentication, keystore, ...)
+    people: tuple = ()  # mtaps.people: the persons who may teach, beside the oracles
 
     def load_grid(self):
         return load_map(self.map_path, move_cost_on_terminal=self.move_cost_on_terminal)
@@ -164,8 +166,10 @@ def load_config(path):
         raise ConfigError(f"{source}: not valid YAML ({error})") from None
     if not isinstance(document, dict):
         raise ConfigError(f"{source}: a params file is a mapping of node sections")
-    shared = SharedParams(**validate_section("shared", ros_parameters(document, SHARED_SECTION, source),
-                                             f"{source}: {SHARED_SECTION}"))
+    shared_values = validate_section(("shared", "auth"), ros_parameters(document, SHARED_SECTION, source),
+                                     f"{source}: {SHARED_SECTION}")
+    auth = {name: shared_values.pop(name) for name in param_table.group("auth")}
+    shared = SharedParams(**shared_values)
     env = validate_section("env_node", ros_parameters(document, ENV_SECTION, source), f"{source}: {ENV_SECTION}")
     learner_node = validate_section(("learner_node", "learner_live"), ros_parameters(document, LEARNER_SECTION, source),
                                     f"{source}: {LEARNER_SECTION}")
@@ -195,7 +199,8 @@ def load_config(path):
     return Config(source=source, shared=shared, map_path=map_path, env=env, learner=learner,
                   learner_node=learner_node, teachers=teachers, episodes=mtaps["episodes"], trials=mtaps["trials"],
                   session_teachers=tuple(mtaps["teachers"] or ()), conditions=conditions,
-                  other_sections=other_sections, move_cost_on_terminal=mtaps["move_cost_on_terminal"])
+                  other_sections=other_sections, move_cost_on_terminal=mtaps["move_cost_on_terminal"], auth=auth,
+                  people=tuple(mtaps["people"] or ()))
 
 
 def parse_condition(name, spec, learner, teachers, where):

@@ -48,6 +48,8 @@ ENV_NODE = (
           live=True),
     Param("rate", DOUBLE, 2.0, "paced mode: actions applied per second", 0.01, 1000.0, live=True),
     Param("episodes", INTEGER, 40, "episodes a session runs", 1, 1_000_000),
+    Param("session_nonce", STRING, "", "the nonce teachers sign with, published in EnvInfo ('' = 32 random hex "
+          "digits; mtaps session sets one, so a restarted env keeps it)"),
 )
 
 LEARNER_NODE = (
@@ -143,10 +145,29 @@ MTAPS = (
     Param("conditions", MAPPING, None, "experiment: name -> {teachers: [...], learner overrides}"),
     Param("move_cost_on_terminal", BOOL, False, "experiment: the -0.5 move cost also on the move into a goal "
           "or hole (+0.5 / -1.5 instead of +1 / -1); the live nodes do not read it"),
+    Param("people", STRING_ARRAY, None, "session: the ids of the people who may teach (mtaps teach --id ID --key "
+          "FILE); with mtaps.teachers, the allow-list"),
+)
+
+# Who may teach (docs/security.md): read by env_node and learner_node, the two that admit teacher messages.
+AUTH = (
+    Param("authentication", BOOL, True, "admit a teacher message only with a valid HMAC-SHA256 tag and a new "
+          "sequence number (docs/security.md); false only on a trusted network"),
+    Param("keystore", STRING, "", "the directory of the teachers' keys (mtaps keys create); needed while "
+          "authentication is on"),
+    Param("allowed_teachers", STRING_ARRAY, None, "the teacher ids that may take part; others are refused and "
+          "counted (absent: every id with a key in keystore, or any id when authentication is off)"),
+)
+
+# A teacher's own key: oracle_teacher and human_teacher sign with it.
+TEACHER_AUTH = (
+    Param("key_file", STRING, "", "this teacher's key file (mtaps keys create); '' = unsigned messages, which "
+          "only a session with authentication off admits"),
 )
 
 GROUPS = {"shared": SHARED, "env_node": ENV_NODE, "learner_node": LEARNER_NODE, "learner_live": LEARNER_LIVE,
-          "teacher": TEACHER, "human_teacher": HUMAN_TEACHER, "recorder": RECORDER, "mtaps": MTAPS}
+          "teacher": TEACHER, "human_teacher": HUMAN_TEACHER, "recorder": RECORDER, "mtaps": MTAPS,
+          "auth": AUTH, "teacher_auth": TEACHER_AUTH}
 
 
 def group(name):

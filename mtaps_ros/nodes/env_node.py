@@ -19,14 +19,16 @@ from std_msgs.msg import Empty
 
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
+from mtaps_ros.core.auth import new_nonce
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
+from mtaps_ros.nodes.admission import Admission
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, TeacherEvent, Transition
 
-PARAMS = table.SHARED + table.ENV_NODE
+PARAMS = table.SHARED + table.ENV_NODE + table.AUTH
 TIMEOUT_CHECK_PERIOD_S = 0.01
 # After FINISHED the env stays to answer a re-requested last Transition, until the learner has gone.
 FINISHED_LINGER_S = 10.0
@@ -56,6 +58,10 @@ class EnvNode(Node):
         self.finished_at = None       # monotonic time of FINISHED
         self.finished = False         # ends the node's spin loop
         self.refusals = Refusals(self.get_logger())
+        # who may teach (docs/security.md): every Feedback and ARRIVE passes the gate first
+        self.nonce = self.p["session_nonce"] or new_nonce()
+        self.admission = Admission(self, self.p)
+        self.admission.start(self.nonce)
         self.transitions = qos.publisher(self, Transition, "transition")
         self.info = qos.publisher(self, EnvInfo, "env_info")
         self.env_state = qos.publisher(self, EnvState, "env_state")
@@ -79,7 +85,7 @@ class EnvNode(Node):
         grid, gamma = self.grid, self.p["gamma"]
         msg = EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols,
                       num_actions=grid.num_actions, start_state=grid.start, max_moves=self.p["max_moves"],
-                      gamma=gamma, true_q=true_q(grid, gamma).ravel().tolist())
+                      gamma=gamma, true_q=true_q(grid, gamma).ravel().tolist(), session_nonce=self.nonce)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.info.publish(msg)
 
@@ -130,7 +136,7 @@ class EnvNode(Node):
 
     def on_teacher_event(self, msg):
         """An arrival: its Feedback may reach the env before the first Action that names it."""
-        if msg.kind == TeacherEvent.ARRIVE:
+        if msg.kind == TeacherEvent.ARRIVE and self.admission.admit("teacher_event", msg, self.refusals.counts):
             self.listen_to([msg.teacher_id])
 
     def listen_to(self, teacher_ids):
@@ -143,6 +149,8 @@ class EnvNode(Node):
                              "named by no Action")
 
     def on_feedback(self, msg):
+        if not self.admission.admit("feedback", msg, self.refusals.counts):
+            return
         if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:
             self.refusals.refuse("feedback", lambda: f"from {protocol.clean_text(msg.teacher_id)} for step "
                                  f"({msg.episode}, {msg.step}): the env is at ({self.episode}, {self.step})")
@@ -209,6 +217,7 @@ class EnvNode(Node):
     def close(self):
         """Nothing to save: the env holds no learned state. Its last EnvState reaches the subscribers first."""
         self.env_state.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        self.get_logger().info("teachers admitted: " + self.admission.describe())
         if self.refusals.counts:
             self.get_logger().info("refused: " + ", ".join(f"{n} {k}" for k, n in sorted(self.refusals.counts.items())))
 

@@ -1,5 +1,6 @@
-"""Teach the learner from a terminal, also over ssh: `mtaps teach --id alice`, or
-`ros2 run mtaps_ros human_teacher --ros-args -p teacher_id:=alice`.
+"""Teach the learner from a terminal, also over ssh: `mtaps teach --id alice --key alice.key`, or
+`ros2 run mtaps_ros human_teacher --ros-args -p teacher_id:=alice -p key_file:=alice.key`. The key file
+comes from the session's operator (`mtaps keys create`); it signs what you send (docs/security.md).
 
 The screen states the task, the legend and the keys, and shows the grid with the robot (@) and its trail (*),
 its last move, the episode and its reward (the env's, the same for every teacher), how long the move stays
@@ -25,10 +26,11 @@ from mtaps_ros import topics
 from mtaps_ros.core import params as table
 from mtaps_ros.credit import CreditWindow, credited_index
 from mtaps_ros.nodes import qos, runtime, terminal
+from mtaps_ros.nodes.admission import MessageSigner
 from mtaps_ros.nodes.presence import Presence
 from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, TeacherEvent, Transition
 
-PARAMS = table.HUMAN_TEACHER
+PARAMS = table.HUMAN_TEACHER + table.TEACHER_AUTH
 DEFAULT_NODE_NAME = "human_teacher"
 VALUES = {"+": 1, "=": 1, "-": -1}
 UNDO_KEYS = ("u", "\x7f", "\x08")         # u, Backspace (DEL or ^H)
@@ -66,10 +68,12 @@ def choose_id(given, parameter, node_name):
 
 
 class HumanTeacher(Node):
-    def __init__(self, source, teacher_id=None):
+    def __init__(self, source, teacher_id=None, key_file=None):
         super().__init__(DEFAULT_NODE_NAME)
         self.p = runtime.declare(self, PARAMS, source)
         self.teacher_id = choose_id(teacher_id, self.p["teacher_id"], self.get_name())
+        # Feedback, ARRIVE and LEAVE signed with this person's key (--key, else key_file), once EnvInfo came
+        self.signer = MessageSigner(self.teacher_id, key_file if key_file is not None else self.p["key_file"])
         try:
             self.window = CreditWindow(self.p["credit_earliest"], self.p["credit_latest"])
         except ValueError as error:
@@ -107,6 +111,7 @@ class HumanTeacher(Node):
     # --- the session -------------------------------------------------------------------------------------
     def on_env_info(self, msg):
         self.info = msg
+        self.signer.start(msg.session_nonce)
 
     def on_env_state(self, msg):
         self.env, self.env_at = msg, time.monotonic()
@@ -146,6 +151,7 @@ class HumanTeacher(Node):
                                    "another id")
         self.ready_poll.cancel()
         self.presence = Presence(self, self.teacher_id)
+        self.presence.signer = self.signer
         self.presence.arrive(self.env.episode, 0, "human")
         self.status = ""
 
@@ -280,7 +286,7 @@ class HumanTeacher(Node):
 
     def send(self, msg):
         msg.header.stamp = self.get_clock().now().to_msg()
-        self.feedback.publish(msg)
+        self.feedback.publish(self.signer.sign("feedback", msg))
 
     def log_key(self, key, now, outcome, reason="", sent=None):
         """The study log entry of one key: when, what was on screen, and what it became."""
@@ -338,7 +344,7 @@ def pending_keys(fd, node, stop):
         yield key
 
 
-def run_teacher(teacher_id=None, argv=None):
+def run_teacher(teacher_id=None, argv=None, key_file=None):
     """The terminal loop, in cbreak mode restored on every way out. Each turn: take the messages that came,
     handle the keys pressed meanwhile (against the screen they were pressed at), redraw, then wait for a key.
     So a key is always judged against moves already drawn."""
@@ -358,7 +364,7 @@ def run_teacher(teacher_id=None, argv=None):
         with terminal.cbreak(sys.stdin) as fd:
             style = terminal.Style(sys.stdout.fileno() if sys.stdout.isatty() else None)
             screen = Screen(sys.stdout, style)
-            node = HumanTeacher(" ".join(runtime.params_files(argv)) or "parameters", teacher_id)
+            node = HumanTeacher(" ".join(runtime.params_files(argv)) or "parameters", teacher_id, key_file)
             executor = SingleThreadedExecutor()
             executor.add_node(node)
             while not node.finished and not stop.requested:
@@ -387,11 +393,14 @@ def run_teacher(teacher_id=None, argv=None):
 
 def configure(parser):
     parser.add_argument("--id", required=True, help="your teacher id (letters, digits, '_'), e.g. alice")
+    parser.add_argument("--key", metavar="FILE", help="your key file, from the session's operator (mtaps keys "
+                                                      "create); without it your messages go unsigned, and only a "
+                                                      "session with authentication off takes them")
 
 
 def run(args):
-    """`mtaps teach --id ID`."""
-    return run_teacher(args.id, ["human_teacher"])
+    """`mtaps teach --id ID [--key FILE]`."""
+    return run_teacher(args.id, ["human_teacher"], args.key)
 
 
 def main(argv=None):

@@ -33,13 +33,14 @@ from mtaps_ros.core.config import learner_params
 from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
 from mtaps_ros.nodes import convert, qos, runtime
+from mtaps_ros.nodes.admission import UNCHECKED_EVENTS_MAX, Admission
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_ros.nodes.streams import StepStream
 from mtaps_ros.nodes.tables_file import TablesFile
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, LearnerStatus, TeacherEvent, Transition
 
-PARAMS = table.SHARED + table.LEARNER_NODE + table.LEARNER_LIVE
+PARAMS = table.SHARED + table.LEARNER_NODE + table.LEARNER_LIVE + table.AUTH
 LEARNER_KEYS = tuple(param.name for param in table.LEARNER_NODE if param.name != "tables_file")
 POLL_S = 0.05
 # A LEAVE sent just before a teacher exits may be handled after its liveliness lapse: wait this long first.
@@ -116,6 +117,8 @@ class LearnerNode(Node):
         self.history = OrderedDict()        # (episode, step) -> (state, action, {teacher id: value}, asked again)
         self.saved_teacher_tables = {}      # teacher id -> (q, f, feedback count) from the tables file
         self.refusals = Refusals(self.get_logger())
+        # who may teach (docs/security.md): the gate starts with EnvInfo's nonce; events before it wait
+        self.admission, self.unchecked_events = Admission(self, self.p), []
         self.deadlines, self.deadline_order = [], itertools.count()     # after(): (when, order, callback) heap
         self.counts = Counter()             # re-requests, skipped feedback, resyncs, failed saves, ...
         self.applied = {}                   # teacher id -> Counter of applied values, for the summary
@@ -134,7 +137,7 @@ class LearnerNode(Node):
         self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
         self.intake = FeedbackIntake(
             self, lambda teacher_id: self.learner is not None and teacher_id in self.learner.teachers,
-            self.on_feedback, self.on_unwanted_feedback)
+            self.on_admitted_feedback, self.on_unwanted_feedback)
         self.create_timer(POLL_S, self.on_poll)
         if self.p["save_period"] > 0:
             self.create_timer(self.p["save_period"], self.periodic_save)
@@ -158,6 +161,7 @@ class LearnerNode(Node):
             self.refusals.refuse("events", f"EnvInfo: {error}")
             return
         self.info, self.grid = msg, grid
+        self.admission.start(msg.session_nonce)
         self.stream = StepStream(self.p["seed"], self.p["trial"], LEARNER_STREAM, msg.max_moves)
         self.learner = Learner(grid.num_states, grid.num_actions, self.learner_params)
         saved = self.tables.load(self.learner.q_global.shape)       # BadInput: one line, exit 2, file untouched
@@ -168,6 +172,9 @@ class LearnerNode(Node):
                 self.saved_teacher_tables[str(teacher_id)] = (saved["teacher_q"][i], saved["teacher_f"][i],
                                                               saved["teacher_feedback_count"][i])
             self.get_logger().info(f"loaded the tables from {self.tables.path}")
+        for event in self.unchecked_events:
+            self.on_teacher_event(event)
+        self.unchecked_events = []
         self.start_if_ready()
 
     def on_env_state(self, msg):
@@ -249,6 +256,13 @@ class LearnerNode(Node):
     def on_teacher_event(self, msg):
         if msg.kind == TeacherEvent.LOST:
             return                          # published by this node
+        if not self.admission.started:      # no nonce yet to check it with
+            if len(self.unchecked_events) < UNCHECKED_EVENTS_MAX:
+                self.unchecked_events.append(msg)
+            return
+        if not (msg.kind == TeacherEvent.ARRIVE and msg.teacher_id in self.learner.teachers) and \
+                not self.admission.admit("teacher_event", msg, self.refusals.counts):
+            return                          # the learner's own re-admission ARRIVE is a no-op, never gated
         if msg.kind not in protocol.EVENT_NAMES or not protocol.is_teacher_id(msg.teacher_id):
             self.refusals.refuse("events", lambda: f"kind {msg.kind}, teacher_id "
                                  f"{protocol.clean_text(msg.teacher_id)!r}")
@@ -445,6 +459,11 @@ class LearnerNode(Node):
         if not all(protocol.is_teacher_id(t) for t in msg.feedback_from):
             return "feedback_from holds a string that is not a teacher id"
         return ""
+
+    def on_admitted_feedback(self, msg):
+        """Feedback from the intake, admitted by the gate (allow-list, tag, sequence) before anything else."""
+        if self.admission.admit("feedback", msg, self.refusals.counts):
+            self.on_feedback(msg)
 
     def on_unwanted_feedback(self, teacher_id):
         self.refusals.refuse("feedback", lambda: f"teacher_id {protocol.clean_text(teacher_id)}: not a present teacher")
@@ -674,6 +693,7 @@ class LearnerNode(Node):
         if status and status["merged_teacher_ids"]:
             lines.append("merged (w_n): " + ", ".join(
                 f"{t} {w:+.3f}" for t, w in zip(status["merged_teacher_ids"], status["merged_weights"])))
+        lines.append("teachers admitted: " + self.admission.describe())
         troubles = dict(self.refusals.counts) | dict(self.counts)
         lines.append("refused and recovered: " + (", ".join(f"{k} {n}" for k, n in sorted(troubles.items()))
                                                   or "nothing"))

@@ -16,12 +16,14 @@ class Presence:
         self.events = qos.publisher(node, TeacherEvent, "teacher_events")
         self.heartbeat = node.create_publisher(Empty, qos.alive_topic(teacher_id), qos.ALIVE)
         self.arrived = self.left = False
+        self.signer = None            # an admission.MessageSigner: ARRIVE and LEAVE signed with the teacher's key
 
     def arrive(self, episode, leave_episode, description):
         """ARRIVE at `episode`; `leave_episode` > episode announces the departure in advance (else 0)."""
         leave = leave_episode if leave_episode > episode else 0
-        self.events.publish(convert.teacher_event(self.teacher_id, TeacherEvent.ARRIVE, episode, self.stamp(),
-                                                  leave_episode=leave, description=description))
+        self.events.publish(self.signed(convert.teacher_event(self.teacher_id, TeacherEvent.ARRIVE, episode,
+                                                              self.stamp(), leave_episode=leave,
+                                                              description=description)))
         self.arrived = True
 
     def leave(self, episode, delivered_first=()):
@@ -33,8 +35,12 @@ class Presence:
         self.left = True
         for publisher in delivered_first:
             publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_TIMEOUT_S))
-        self.events.publish(convert.teacher_event(self.teacher_id, TeacherEvent.LEAVE, episode, self.stamp()))
+        self.events.publish(self.signed(convert.teacher_event(self.teacher_id, TeacherEvent.LEAVE, episode,
+                                                              self.stamp())))
         self.events.wait_for_all_acked(Duration(seconds=LEAVE_ACK_TIMEOUT_S))
+
+    def signed(self, msg):
+        return msg if self.signer is None else self.signer.sign("teacher_event", msg)
 
     def stamp(self):
         return self.node.get_clock().now().to_msg()

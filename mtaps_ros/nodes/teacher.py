@@ -11,6 +11,7 @@ from rclpy.node import Node
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, Feedback
 from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.nodes import qos, runtime
+from mtaps_ros.nodes.admission import MessageSigner
 from mtaps_ros.nodes.presence import Presence
 
 
@@ -29,10 +30,16 @@ class TeacherNode(Node):
         self.episode, self.step = join_episode, 0
         self.finished = False
         self.presence = Presence(self, self.teacher_id)
+        self.use_key("")
         self.feedback = qos.publisher(self, Feedback, "feedback")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, Action, "action", self.on_action)
         qos.subscription(self, EnvState, "env_state", self.on_env_state)
+
+    def use_key(self, key_file):
+        """Sign this teacher's Feedback, ARRIVE and LEAVE with the key in `key_file` ('' = unsigned); a subclass
+        calls it with its key_file parameter once declared."""
+        self.signer = self.presence.signer = MessageSigner(self.teacher_id, key_file)
 
     def respond(self, state, action):
         """The feedback on taking `action` in `state`: +1, -1, 0 (abstain) or None (no reply)."""
@@ -49,6 +56,7 @@ class TeacherNode(Node):
         except MapError as error:
             raise runtime.BadInput(str(error)) from None
         self.gamma, self.max_moves = msg.gamma, msg.max_moves
+        self.signer.start(msg.session_nonce)
         self.on_map()
         self.presence.arrive(self.join_episode, self.leave_episode, self.describe())
 
@@ -73,7 +81,7 @@ class TeacherNode(Node):
         reply = Feedback(teacher_id=self.teacher_id, episode=msg.episode, step=msg.step, state=msg.state,
                          action=msg.action, value=int(value))
         reply.header.stamp = self.get_clock().now().to_msg()
-        self.feedback.publish(reply)
+        self.feedback.publish(self.signer.sign("feedback", reply))
 
     def on_env_state(self, msg):
         if msg.phase == EnvState.FINISHED and not self.finished:
