@@ -77,10 +77,12 @@ def main():
     ros_args = ["--ros-args", "--params-file", str(config)]
     exe = VENV / "lib" / "mtaps_ros"
     logs = {name: open(work / f"{name}.log", "w") for name in ("env_node", "biased_right", "biased_left", "learner")}
-    nodes = [subprocess.Popen([exe / "env_node", *ros_args], env=env, stdout=logs["env_node"], stderr=subprocess.STDOUT)]
+    trusted = ["-p", "authentication:=false"]         # the flood is the point here, not authentication
+    nodes = [subprocess.Popen([exe / "env_node", *ros_args, *trusted], env=env, stdout=logs["env_node"],
+                              stderr=subprocess.STDOUT)]
     nodes += [subprocess.Popen([exe / "oracle_teacher", *ros_args, "-r", f"__node:={t}"], env=env, stdout=logs[t],
                                stderr=subprocess.STDOUT) for t in ("biased_right", "biased_left")]
-    nodes.append(subprocess.Popen([exe / "learner_node", *ros_args], env=env, stdout=logs["learner"],
+    nodes.append(subprocess.Popen([exe / "learner_node", *ros_args, *trusted], env=env, stdout=logs["learner"],
                                   stderr=subprocess.STDOUT))
     time.sleep(args.lead)
     flood_start = time.time()

@@ -48,8 +48,8 @@ def measure(rate, delays, presses, tmp):
     pane = Tmux(tmp / f"tmux_{rate}.sock", env)
     try:
         start(EXE_DIR / "recorder", "--ros-args", "-p", f"output:={bag}")
-        start(EXE_DIR / "env_node", *ros_args)
-        start(EXE_DIR / "learner_node", *ros_args)
+        start(EXE_DIR / "env_node", *ros_args, "-p", "authentication:=false")
+        start(EXE_DIR / "learner_node", *ros_args, "-p", "authentication:=false")
         pane.type(f"{EXE_DIR / 'human_teacher'} --ros-args -p teacher_id:=alice", "Enter")
         wait_screen(pane, shown_move, 60, "the first move on screen")
         time.sleep(2.0)       # past start-up: the first-press problem is measured by the tests, not here

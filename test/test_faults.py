@@ -20,6 +20,8 @@ from mtaps_ros.core.experiment import run_condition
 
 ROGUE = ROOT / "test" / "rogue.py"
 PYTHON = VENV / "bin" / "python"
+# Nodes started by hand here are not about authentication (test_auth.py is): unsigned teachers, no keystore.
+TRUSTED = ("-p", "authentication:=false")
 
 
 def start_rogue(processes, *args):
@@ -132,9 +134,9 @@ def test_a_stray_action_for_the_current_step_hangs_nobody(tmp_path, ros_env, pro
 def start_by_hand(processes, config, *learner_args, teachers=()):
     """The nodes as the README's by-hand recipe starts them: one process per node, one params file."""
     ros_args = ("--ros-args", "--params-file", config)
-    env = processes.node("env_node", *ros_args)
+    env = processes.node("env_node", *ros_args, *TRUSTED)
     started = {teacher: processes.node("oracle_teacher", *ros_args, "-r", f"__node:={teacher}") for teacher in teachers}
-    learner = processes.node("learner_node", *ros_args, *learner_args)
+    learner = processes.node("learner_node", *ros_args, *TRUSTED, *learner_args)
     return env, started, learner
 
 
@@ -217,7 +219,7 @@ def test_kill_9_learner_and_restart_resumes_at_the_current_episode(tmp_path, ros
         time.sleep(0.5)
         saved = {key: value for key, value in np.load(tables).items()}
         before = len(log.statuses)
-        restarted = processes.node("learner_node", "--ros-args", "--params-file", config,
+        restarted = processes.node("learner_node", "--ros-args", "--params-file", config, *TRUSTED,
                                    "-p", "wait_for_teachers:=[biased_right]", "-p", "wait_for_subscribers:=1")
         first = wait_for(lambda: log.statuses[before:] and log.statuses[before], 60, message="the restarted status")
         assert restarted.wait(120) == 0, restarted.log_path.read_text()
@@ -231,8 +233,8 @@ def test_kill_9_learner_and_restart_resumes_at_the_current_episode(tmp_path, ros
 
 def learner_alone(processes, config, timeout=60):
     """learner_node with an env to learn the map from; its exit code and output."""
-    processes.node("env_node", "--ros-args", "--params-file", config)
-    learner = processes.node("learner_node", "--ros-args", "--params-file", config)
+    processes.node("env_node", "--ros-args", "--params-file", config, *TRUSTED)
+    learner = processes.node("learner_node", "--ros-args", "--params-file", config, *TRUSTED)
     code = learner.wait(timeout)
     return code, learner.log_path.read_text()
 
@@ -285,9 +287,9 @@ def test_saves_are_atomic_and_periodic(tmp_path, processes):
     """A learner killed at any moment leaves a whole tables file, saved while it learned (not only at merges)."""
     tables = tmp_path / "tables.npz"
     config = no_teachers(tmp_path, 100000, f", tables_file: {tables}, save_period: 0.05")
-    processes.node("env_node", "--ros-args", "--params-file", config)
+    processes.node("env_node", "--ros-args", "--params-file", config, *TRUSTED)
     for _ in range(5):
-        learner = processes.node("learner_node", "--ros-args", "--params-file", config)
+        learner = processes.node("learner_node", "--ros-args", "--params-file", config, *TRUSTED)
         wait_for(lambda: tables.exists(), 60, message="a periodic save")
         first = tables.stat().st_mtime_ns
         wait_for(lambda: tables.stat().st_mtime_ns != first, 10, message="another periodic save")

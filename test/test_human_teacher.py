@@ -40,10 +40,10 @@ def start_session(processes, config, log, observers=1):
     """env_node, then learner_node once the test's observer is matched with the env's Transition publisher: a
     Transition is volatile, so an observer not matched yet when the first step goes out would miss it (the
     learner's own start gate only knows that its status reaches the observer)."""
-    processes.node("env_node", "--ros-args", "--params-file", config)
+    processes.node("env_node", "--ros-args", "--params-file", config, "-p", "authentication:=false")
     wait_for(lambda: log.matched.get("/mtaps/transition", 0) >= 1, 30,
              message="the observer matched with the env's Transition publisher")
-    return processes.node("learner_node", "--ros-args", "--params-file", config,
+    return processes.node("learner_node", "--ros-args", "--params-file", config, "-p", "authentication:=false",
                           "-p", f"wait_for_subscribers:={observers}")
 
 

@@ -24,7 +24,7 @@ def param_calls(ros_env, *calls):
 
 
 def test_start_only_parameters_refuse_a_set_and_live_ones_check_it(ros_env, processes):
-    processes.node("env_node", "--ros-args", "-p", "mode:=paced", "-p", "rate:=2.0")
+    processes.node("env_node", "--ros-args", "-p", "mode:=paced", "-p", "rate:=2.0", "-p", "authentication:=false")
     mode, low, text, good, got, rate_described, mode_described = param_calls(
         ros_env, ["set", "env_node", "mode", "lockstep"], ["set", "env_node", "rate", "0.0"],
         ["set", "env_node", "rate", "fast"], ["set", "env_node", "rate", "5"], ["get", "env_node", "rate"],

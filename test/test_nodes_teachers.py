@@ -25,9 +25,10 @@ teacher_b:
 
 def start_session(processes, config):
     args = ["--ros-args", "--params-file", config]
-    processes.node("env_node", *args)
+    processes.node("env_node", *args, "-p", "authentication:=false")
     teachers = {tid: processes.node("oracle_teacher", *args, "-r", f"__node:={tid}") for tid in ("teacher_a", "teacher_b")}
-    learner = processes.node("learner_node", *args, "-p", "wait_for_teachers:=[teacher_a, teacher_b]",
+    learner = processes.node("learner_node", *args, "-p", "authentication:=false",
+                             "-p", "wait_for_teachers:=[teacher_a, teacher_b]",
                              "-p", "wait_for_subscribers:=1")
     return teachers, learner
 

@@ -66,7 +66,7 @@ def test_a_fresh_learner_fed_a_recorded_session_reproduces_its_tables(processes,
     # the fresh learner is discovered, and the learner would miss the first transitions (the old flake).
     recorder = processes.node("recorder", "--ros-args", "-p", f"output:={fresh}", "-p", "topic_prefix:=/mtaps/learner")
     wait_for(lambda: "recording /mtaps/learner/* into" in recorder.log_path.read_text(), 30, message="the recorder")
-    learner = processes.node("learner_node", "--ros-args", "--params-file", CONFIG,
+    learner = processes.node("learner_node", "--ros-args", "--params-file", CONFIG, "-p", "authentication:=false",
                              "-p", f"wait_for_teachers:=[{', '.join(TEACHERS)}]", "-p", "wait_for_subscribers:=1")
     played = ["/mtaps/env/info", "/mtaps/env/state", "/mtaps/teacher_events", "/mtaps/transition", "/mtaps/feedback",
               *(f"/mtaps/teachers/{t}/alive" for t in TEACHERS)]       # alive: the teachers' liveliness

@@ -17,7 +17,7 @@ def files_of(pid):
 
 
 def test_cleanup_keeps_a_live_nodes_files_and_removes_a_killed_ones(processes):
-    env = processes.node("env_node", "--ros-args", "--params-file", CONFIG)
+    env = processes.node("env_node", "--ros-args", "--params-file", CONFIG, "-p", "authentication:=false")
     owned = wait_for(lambda: (lambda files: files if any(p.name.endswith("_el") for p in files) else None)(
         files_of(env.pid)), 30, message="env_node's shm files, a port lock among them")
     remove_dead_shm_files(set())

@@ -19,11 +19,11 @@ while rclpy.ok():
 
 
 def test_a_one_method_teacher_teaches(ros_env, processes):
-    processes.node("env_node", "--ros-args", "-p", "episodes:=100000")
+    processes.node("env_node", "--ros-args", "-p", "episodes:=100000", "-p", "authentication:=false")
     processes.start(VENV / "bin" / "python", ROOT / "test" / "cheering_teacher.py", "--ros-args", "-r",
                     "__node:=cheering", name="cheering")
     with observing(ros_env) as seen:
-        processes.node("learner_node", "--ros-args", "-p", "wait_for_teachers:=[cheering]",
+        processes.node("learner_node", "--ros-args", "-p", "authentication:=false", "-p", "wait_for_teachers:=[cheering]",
                        "-p", "wait_for_subscribers:=1")
         wait_for(lambda: len(seen.feedback) >= 30, 60, message="30 feedback messages")
         feedback, transitions = seen.feedback, seen.transitions
@@ -33,7 +33,7 @@ def test_a_one_method_teacher_teaches(ros_env, processes):
 
 
 def test_a_teacher_leaves_and_exits_0_when_the_session_is_finished(ros_env, processes):
-    processes.node("env_node", "--ros-args", "-p", "episodes:=100000")
+    processes.node("env_node", "--ros-args", "-p", "episodes:=100000", "-p", "authentication:=false")
     with observing(ros_env) as seen:
         teacher = processes.node("oracle_teacher", "--ros-args", "-r", "__node:=judge")
         wait_for(lambda: any(e["kind"] == "ARRIVE" for e in seen.events), 30, message="the ARRIVE")

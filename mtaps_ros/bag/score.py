@@ -4,8 +4,13 @@ reward dips at teacher switches.
 
 Reads bags (directories or bare .mcap files, live or from `mtaps experiment --record`) with mcap and
 mcap-ros2-support, no ROS runtime. Writes OUT/score.json, OUT/episodes.csv, OUT/teachers.csv and
-OUT/score.png. A truncated bag is scored up to the cut, and score.json says so."""
+OUT/score.png. A truncated bag is scored up to the cut, and score.json says so.
+
+--keys DIR (the session's keystore, `mtaps session --keystore DIR`) checks every teacher message's tag as
+the learner did and scores only the authentic ones; score.json's "authentication" says, per teacher, how many
+were authentic and why the others were not. Without it, only signed and unsigned are counted."""
 import csv
+import dataclasses
 import json
 import os
 import sys
@@ -22,6 +27,8 @@ def configure(parser):
     parser.add_argument("bags", nargs="+", type=Path, metavar="BAG",
                         help="bag directories or .mcap files (a directory of bags scores each one)")
     parser.add_argument("--out", required=True, type=Path, help="output directory (created)")
+    parser.add_argument("--keys", metavar="DIR", help="the session's keystore: score only authentic teacher "
+                                                      "messages and count the others")
 
 
 def grid_of(session):
@@ -124,8 +131,13 @@ def teacher_stats(session, true_q, episode_steps):
     return stats
 
 
-def score_session(session):
-    """Everything `mtaps score` reports about one session, as plain JSON-able values."""
+def score_session(session, keys=None):
+    """Everything `mtaps score` reports about one session, as plain JSON-able values; with `keys` ({id: key})
+    only the authentic teacher messages count (bag/authentic.py)."""
+    from mtaps_ros.bag.authentic import check_messages
+
+    authentication, feedback, events = check_messages(session, keys)
+    session = dataclasses.replace(session, feedback=feedback, events=events)
     grid = grid_of(session)
     true_q = session.true_q
     rewards, steps = episode_totals(session.transitions)
@@ -150,17 +162,18 @@ def score_session(session):
         "teachers": teacher_stats(session, true_q, steps),
         "switches": dips,
         "switch_dip_mean": float(np.mean([d["dip"] for d in dips])) if dips else None,
+        "authentication": authentication,
     }
 
 
-def score_bags(paths):
+def score_bags(paths, keys=None):
     """Score every bag at or below `paths`: {"bags": [score_session(...), ...]}. BagError on a bad bag."""
     from mtaps_ros.bag.session import find_bags, load_session
 
     bags = [bag for path in paths for bag in find_bags(path)]
     if not bags:
         raise BagError(f"no bags found in {', '.join(map(str, paths))}")
-    scores = [score_session(load_session(bag)) for bag in bags]
+    scores = [score_session(load_session(bag), keys) for bag in bags]
     for score, label in zip(scores, bag_labels(bags)):
         score["name"] = label
     return {"bags": scores}
@@ -226,10 +239,25 @@ def write_plot(scores, path):
     plt.close(figure)
 
 
+def authentication_line(report):
+    """One line on a bag's teacher messages: verdicts summed over teachers and kinds."""
+    if "teachers" not in report:
+        return report["note"]
+    totals = {}
+    for per_kind in report["teachers"].values():
+        for verdicts in per_kind.values():
+            for verdict, n in verdicts.items():
+                totals[verdict] = totals.get(verdict, 0) + n
+    how = "tags checked with the keystore" if report["checked"] else "not checked (no --keys)"
+    return f"teacher messages, {how}: " + (", ".join(f"{n} {v}" for v, n in sorted(totals.items())) or "none")
+
+
 def run(args):
+    from mtaps_ros.core.auth import KeystoreError, load_keystore
     try:
-        scores = score_bags(args.bags)
-    except BagError as error:
+        keys = load_keystore(args.keys) if args.keys else None
+        scores = score_bags(args.bags, keys)
+    except (BagError, KeystoreError) as error:
         print(f"mtaps score: {error}", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
@@ -240,6 +268,7 @@ def run(args):
         dip = score["switch_dip_mean"]
         print(f"{score['name']}: {score['episodes']} episodes, total reward {score['total_reward']:g}, "
               f"final Q-difference {score['final_q_difference']}, switch dip {dip}")
+        print(f"  {authentication_line(score['authentication'])}")
         if score["cut"]:
             print(f"  {score['bag']}: {score['cut']}", file=sys.stderr)
         for topic, count in score["malformed"].items():

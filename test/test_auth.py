@@ -1,0 +1,144 @@
+"""Issue 8 items 1-2 over real DDS: only allow-listed teachers whose messages carry a valid tag and a new
+sequence number are admitted. A rogue process (test/rogue_teacher.py) sends Feedback and LEAVE under a present
+oracle's id, replays and alters its signed messages, and a made-up id sends ARRIVE and Feedback: all are refused
+and counted, and the session learns exactly what the headless runner learns. Keys never reach a log or a bag;
+`mtaps score --keys` tells the authentic messages in the bag from the rest."""
+import json
+import re
+import subprocess
+
+from conftest import ROOT, VENV
+from test_faults import PYTHON, assert_learner_equals_runner
+from test_session import CONFIG, EPISODES, run_session
+
+from mtaps_ros.core.auth import load_keystore
+
+ROGUE = ROOT / "test" / "rogue_teacher.py"
+MTAPS = VENV / "bin" / "mtaps"
+ADMITTED = re.compile(r"teachers admitted: (.*)")
+# biased_right stays to the end, so that the rogue's messages under its id, which come later than the genuine
+# ones on this busy machine, still reach a learner and an env that read its messages.
+AUTH_EPISODES = 12
+AUTH_CONFIG = CONFIG.replace("{tables}", "").replace("leave_episode: 3}", "leave_episode: -1}").replace(
+    f"episodes: {EPISODES}", f"episodes: {AUTH_EPISODES}")
+
+
+def write_config(tmp_path, extra_shared=""):
+    path = tmp_path / "auth.yaml"
+    path.write_text(AUTH_CONFIG.replace("max_moves: 40}", f"max_moves: 40{extra_shared}}}"))
+    return path
+
+
+def start_rogue(processes, *args):
+    return processes.start(PYTHON, ROGUE, *args, name="rogue_teacher")
+
+
+def rogue_sent(processes, rogue):
+    processes.stop(rogue)
+    return json.loads(rogue.log_path.read_text().strip().splitlines()[-1])
+
+
+def admitted_line(path):
+    """The node's last 'teachers admitted: ...' line (its summary of the gate)."""
+    return ADMITTED.findall(path.read_text())[-1]
+
+
+def refused_count(line, verdict, teacher_id):
+    found = re.search(rf"(\d+) {verdict} from {teacher_id}\b", line)
+    return int(found.group(1)) if found else 0
+
+
+def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_change_nothing(
+        tmp_path, ros_env, processes):
+    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40")
+    logs, keystore, bag = tmp_path / "logs", tmp_path / "keys", tmp_path / "bag"
+    config = write_config(tmp_path)
+    log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs, "--keystore", keystore,
+                               "--record", bag)
+    sent = rogue_sent(processes, rogue)
+    assert sent["unsigned feedback"] > 0 and sent["forged feedback"] > 0 and sent["replayed"] > 0
+    assert sent["forged LEAVE"] == 2 and sent["replayed ARRIVE"] == 1 and sent["intruder ARRIVE"] == 2
+
+    # the session is the clean one: every step and every episode's tables equal the headless runner's
+    assert_learner_equals_runner(log, config)
+    events = [(e["teacher_id"], e["kind"], e["episode"]) for e in log["events"]]
+    assert [e for e in events if e[1] == "LEAVE" and e[0] == "biased_right"] == \
+        [("biased_right", "LEAVE", AUTH_EPISODES)]                  # its own, at the end: the forged one refused
+    assert not any(e[0] == "intruder" for e in events)
+    assert all("intruder" not in row["feedback_from"] for row in log["transitions"])   # the env never waited for it
+
+    # refused and counted by the learner and the env, by verdict and id
+    for node in ("learner_node", "env_node"):
+        line = admitted_line(logs / f"{node}.log")
+        assert "2 allow-listed teacher(s), HMAC-SHA256 tags checked" in line, line
+        assert refused_count(line, "not allowed", "intruder") == 2, line
+        assert refused_count(line, "missing tag", "biased_right") >= 1, line
+        assert refused_count(line, "bad tag", "biased_right") >= 1, line
+    learner = admitted_line(logs / "learner_node.log")
+    # the learner reads biased_right's Feedback while it is present: each one sent then is refused
+    assert refused_count(learner, "missing tag", "biased_right") >= 1 + 1      # feedback, and the unsigned LEAVE
+    assert refused_count(learner, "replayed", "biased_right") >= 1            # its captured Feedback, sent again
+    status = log["statuses"][-1]
+    assert status["rejected_feedback"] > 0 and status["rejected_events"] >= 4    # 2 intruder ARRIVEs, 2 LEAVEs
+    assert "HMAC-SHA256 tags and sequence numbers checked" in summary
+    refused = int(re.search(r"refused teacher messages .*: (\d+)", summary).group(1))
+    assert refused >= sent["forged LEAVE"] + sent["intruder ARRIVE"]
+
+    # no key in any log, in the bag or in the summary
+    keys = load_keystore(keystore)
+    assert set(keys) == {"biased_right", "biased_left"}
+    texts = [p.read_bytes() for p in logs.iterdir()] + [p.read_bytes() for p in bag.iterdir()] + [summary.encode()]
+    for key in keys.values():
+        assert not any(key.hex().encode() in text or bytes.fromhex(key.hex()) in text for text in texts)
+
+    # the bag kept the tags: with the keystore the scorer tells authentic messages from the rogue's
+    out = tmp_path / "score"
+    done = subprocess.run([MTAPS, "score", bag, "--out", out, "--keys", keystore], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    report = json.loads((out / "score.json").read_text())["bags"][0]
+    auth = report["authentication"]
+    assert auth["checked"]
+    right = auth["teachers"]["biased_right"]
+    assert right["feedback"]["authentic"] > 0 and right["feedback"].get("missing tag", 0) >= sent["unsigned feedback"]
+    assert right["teacher_event"]["authentic"] == 2                # its ARRIVE and its LEAVE
+    assert "authentic" not in auth["teachers"]["intruder"]["teacher_event"]
+    assert "intruder" not in report["teachers"]
+    assert report["teachers"]["biased_right"]["presence"] == [[0, AUTH_EPISODES]]
+    # without the keys only signed and unsigned can be told apart, and the rogue's messages are scored
+    done = subprocess.run([MTAPS, "score", bag, "--out", tmp_path / "unchecked"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and "not checked (no --keys)" in done.stdout
+    unchecked = json.loads((tmp_path / "unchecked" / "score.json").read_text())["bags"][0]
+    assert "intruder" in unchecked["teachers"]
+
+
+def test_with_authentication_off_the_allow_list_still_holds_and_the_summary_says_so(tmp_path, ros_env, processes):
+    """The same rogue on a 'trusted network': its LEAVE under biased_right is taken (what the tags stop), the
+    made-up id is still refused by the allow-list, and the summary says authentication was off."""
+    config = write_config(tmp_path, ", authentication: false")
+    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40")
+    logs = tmp_path / "logs"
+    log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs)
+    assert rogue_sent(processes, rogue)["forged LEAVE"] == 2
+    leaves = [e["episode"] for e in log["events"] if e["kind"] == "LEAVE" and e["teacher_id"] == "biased_right"]
+    assert min(leaves) < AUTH_EPISODES                              # the forged LEAVE merged it early
+    assert "authentication OFF (trusted network)" in summary
+    assert "authentication OFF (trusted network)" in admitted_line(logs / "learner_node.log")
+    for node in ("learner_node", "env_node"):
+        assert refused_count(admitted_line(logs / f"{node}.log"), "not allowed", "intruder") >= 1
+    assert not any(e["teacher_id"] == "intruder" for e in log["events"])
+    assert all("intruder" not in row["feedback_from"] for row in log["transitions"])
+
+
+def test_nodes_refuse_to_start_with_authentication_on_and_no_keystore(tmp_path, ros_env):
+    for exe in ("env_node", "learner_node"):
+        done = subprocess.run([VENV / "lib" / "mtaps_ros" / exe], env=ros_env, capture_output=True, text=True,
+                              timeout=60)
+        assert done.returncode == 2
+        assert "authentication is on, and no keystore" in done.stderr and "Traceback" not in done.stderr
+    loose = tmp_path / "keys"
+    loose.mkdir(mode=0o755)
+    done = subprocess.run([VENV / "lib" / "mtaps_ros" / "learner_node", "--ros-args", "-p", f"keystore:={loose}"],
+                          env=ros_env, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "accessible to others" in done.stderr, done.stderr
