@@ -66,7 +66,7 @@ def node_commands(config_path, config, record_dir=None, auth=None):
     ros_args = ["--ros-args", "--params-file", str(config_path)]
     commands = [recorder_command(record_dir)] if record_dir else []
     commands.append(("env_node", [EXE_DIR / "env_node", *ros_args, "-p", f"episodes:={config.episodes}",
-                                  *(auth.env_args() if auth else [])]))
+                                  *(auth.node_args() if auth else [])]))
     commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}",
                             *(auth.teacher_args(teacher) if auth else [])])
                  for teacher in config.session_teachers]

@@ -27,16 +27,16 @@ class SessionAuth:
     temporary: bool = False             # made for this session, removed at its end
     keys: dict = field(default_factory=dict, repr=False)
 
-    def env_args(self):
-        return ["-p", f"session_nonce:={self.nonce}", *self.node_args()]
-
     def node_args(self):
         """What env_node and learner_node are given beside the config (the config's /** holds the rest)."""
-        args = ["-p", f"allowed_teachers:=[{', '.join(self.allowed)}]"] if self.allowed else []
+        args = ["-p", f"session_nonce:={self.nonce}"]
+        args += ["-p", f"allowed_teachers:=[{', '.join(self.allowed)}]"] if self.allowed else []
         return args + (["-p", f"keystore:={self.keystore}"] if self.on else [])
 
     def teacher_args(self, teacher_id):
-        return ["-p", f"key_file:={key_path(self.keystore, teacher_id)}"] if self.on else []
+        """An oracle's: its key, and the nonce, so that it takes no fake env's EnvInfo."""
+        key = ["-p", f"key_file:={key_path(self.keystore, teacher_id)}"] if self.on else []
+        return ["-p", f"session_nonce:={self.nonce}", *key]
 
     def observer_gate(self, log):
         """The gate of the session's observer: the learner's checks, on what the session counts."""

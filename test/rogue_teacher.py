@@ -7,7 +7,9 @@
 - after --leave-after Actions: a LEAVE under --teacher, unsigned and with a made-up tag, and its captured
   signed ARRIVE replayed;
 - at start and after --leave-after Actions: ARRIVE of --intruder, an id the session does not name (with a
-  heartbeat of its own, so it is alive), and Feedback from it on every Action.
+  heartbeat of its own, so it is alive), and Feedback from it on every Action;
+- with --fake-env-info, before all that: an EnvInfo of the session's map with another nonce (transient_local,
+  like the env's), after which a teacher that took it would sign with the wrong nonce.
 It prints what it sent, by kind, as one JSON line when it stops (SIGINT/SIGTERM or --seconds)."""
 import argparse
 import json
@@ -21,6 +23,7 @@ def main():
     parser.add_argument("--teacher", default="biased_right")
     parser.add_argument("--intruder", default="intruder")
     parser.add_argument("--leave-after", type=int, default=30)
+    parser.add_argument("--fake-env-info", metavar="MAP", help="publish a fake EnvInfo of this map first")
     parser.add_argument("--seconds", type=float, default=600.0)
     args = parser.parse_args()
 
@@ -30,7 +33,7 @@ def main():
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Empty
-    from mtaps_interfaces.msg import Action, Feedback, TeacherEvent
+    from mtaps_interfaces.msg import Action, EnvInfo, Feedback, TeacherEvent
     from mtaps_ros.nodes import qos
     from mtaps_ros.nodes.runtime import StopRequest
 
@@ -92,6 +95,14 @@ def main():
     qos.subscription(node, TeacherEvent, "teacher_events", on_event)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    if args.fake_env_info:
+        from mtaps_ros.core.config import resolve_map
+        from mtaps_ros.core.gridworld import load_map, true_q
+        grid = load_map(resolve_map(args.fake_env_info))
+        info = qos.publisher(node, EnvInfo, "env_info")
+        send(info, EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols,
+                           num_actions=grid.num_actions, start_state=grid.start, max_moves=40, gamma=0.9,
+                           true_q=true_q(grid, 0.9).ravel().tolist(), session_nonce="0" * 32), "fake EnvInfo")
     arrive_intruder(0)                  # transient_local: a learner started later gets it too
     deadline = time.monotonic() + args.seconds
     while not stop.requested and time.monotonic() < deadline:

@@ -50,7 +50,8 @@ def refused_count(line, verdict, teacher_id):
 
 def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_change_nothing(
         tmp_path, ros_env, processes):
-    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40")
+    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40",
+                        "--fake-env-info", "env_a")
     logs, keystore, bag = tmp_path / "logs", tmp_path / "keys", tmp_path / "bag"
     config = write_config(tmp_path)
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs, "--keystore", keystore,
@@ -58,6 +59,7 @@ def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_cha
     sent = rogue_sent(processes, rogue)
     assert sent["unsigned feedback"] > 0 and sent["forged feedback"] > 0 and sent["replayed"] > 0
     assert sent["forged LEAVE"] == 2 and sent["replayed ARRIVE"] == 1 and sent["intruder ARRIVE"] == 2
+    assert sent["fake EnvInfo"] == 1        # taken, it would stall the session: the nonce is pinned (session_nonce)
 
     # the session is the clean one: every step and every episode's tables equal the headless runner's
     assert_learner_equals_runner(log, config)
@@ -98,7 +100,7 @@ def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_cha
     assert done.returncode == 0, done.stderr
     report = json.loads((out / "score.json").read_text())["bags"][0]
     auth = report["authentication"]
-    assert auth["checked"]
+    assert auth["checked"] and auth["other_nonces"] == ["0" * 32]         # the fake EnvInfo, told apart
     right = auth["teachers"]["biased_right"]
     assert right["feedback"]["authentic"] > 0 and right["feedback"].get("missing tag", 0) >= sent["unsigned feedback"]
     assert right["teacher_event"]["authentic"] == 2                # its ARRIVE and its LEAVE

@@ -13,13 +13,28 @@ def has_tags(session):
 
 
 def check_messages(session, keys=None):
-    """(report, feedback, events): the per-teacher verdict counts of the bag's teacher messages, and, with
-    `keys`, the Feedback and TeacherEvents that pass (the learner's LOST events are its own, never signed, and
-    are kept); without keys, or in a bag without tags, every message is kept."""
+    """(report, feedback, events, env_info): the per-teacher verdict counts of the bag's teacher messages and,
+    with `keys`, the Feedback and TeacherEvents that pass (the learner's LOST events are its own, never signed,
+    and are kept) and the session's EnvInfo: of the bag's EnvInfos (a fake env's may be among them), the one
+    whose nonce the most messages verify under. Without keys, or in a bag without tags, everything is kept."""
     if not has_tags(session):
         return {"checked": False, "note": "recorded before authentication: no nonce, no tags"}, \
-            session.feedback, session.events
-    verifier = Verifier(keys, session.env_info.session_nonce) if keys is not None else None
+            session.feedback, session.events, session.env_info
+    infos = list({info.session_nonce: info for info in reversed(session.env_infos or [session.env_info])}.values())
+    infos.reverse()                     # one per nonce, in the bag's order
+    if keys is None:
+        report, _ = verdicts(session, None)
+        report["nonces"] = [info.session_nonce for info in infos]
+        return report, session.feedback, session.events, session.env_info
+    checked = [(verdicts(session, Verifier(keys, info.session_nonce)), info) for info in infos]
+    (report, kept), info = max(checked, key=lambda item: len(item[0][1]["feedback"]) + len(item[0][1]["teacher_event"]))
+    report["other_nonces"] = [other.session_nonce for other in infos if other is not info]
+    return report, kept["feedback"], kept["teacher_event"], info
+
+
+def verdicts(session, verifier):
+    """(report, kept): verdict counts per teacher and kind ("signed"/"unsigned" without a verifier), and the
+    messages the verifier accepts, in the bag's order."""
     counts, kept = {}, {"feedback": [], "teacher_event": []}
     for kind, messages in (("feedback", session.feedback), ("teacher_event", session.events)):
         for msg in messages:
@@ -34,10 +49,7 @@ def check_messages(session, keys=None):
                 if verdict is Verdict.ACCEPTED:
                     kept[kind].append(msg)
                 verdict = "authentic" if verdict is Verdict.ACCEPTED else verdict.value
-            per_teacher = counts.setdefault(str(msg.teacher_id), {})
-            per_kind = per_teacher.setdefault(kind, {})
+            per_kind = counts.setdefault(str(msg.teacher_id), {}).setdefault(kind, {})
             per_kind[verdict] = per_kind.get(verdict, 0) + 1
-    report = {"checked": verifier is not None, "nonce": session.env_info.session_nonce, "teachers": counts}
-    if verifier is None:
-        return report, session.feedback, session.events
-    return report, kept["feedback"], kept["teacher_event"]
+    nonce = verifier.nonce if verifier is not None else session.env_info.session_nonce
+    return {"checked": verifier is not None, "nonce": nonce, "teachers": counts}, kept

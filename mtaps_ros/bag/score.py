@@ -136,8 +136,8 @@ def score_session(session, keys=None):
     only the authentic teacher messages count (bag/authentic.py)."""
     from mtaps_ros.bag.authentic import check_messages
 
-    authentication, feedback, events = check_messages(session, keys)
-    session = dataclasses.replace(session, feedback=feedback, events=events)
+    authentication, feedback, events, env_info = check_messages(session, keys)
+    session = dataclasses.replace(session, feedback=feedback, events=events, env_info=env_info)
     grid = grid_of(session)
     true_q = session.true_q
     rewards, steps = episode_totals(session.transitions)

@@ -39,6 +39,7 @@ class Session:
     events: list = field(default_factory=list)
     cut: str | None = None
     malformed: dict = field(default_factory=dict)   # topic -> messages left out (out-of-range fields)
+    env_infos: list = field(default_factory=list)   # every EnvInfo, env_info first: a fake env's are here too
 
     @property
     def name(self):
@@ -93,7 +94,7 @@ def session_from_messages(path, messages, cut=None):
     transitions, asked_again = first_of_each_step(kept[TOPIC_TRANSITION])
     return Session(path=str(path), env_info=info, feedback=without_answers_again(kept[TOPIC_FEEDBACK], asked_again),
                    transitions=transitions, statuses=kept[TOPIC_STATUS],
-                   events=kept[TOPIC_EVENTS], cut=cut, malformed=malformed)
+                   events=kept[TOPIC_EVENTS], cut=cut, malformed=malformed, env_infos=by_topic[TOPIC_ENV_INFO])
 
 
 def first_of_each_step(transitions):

@@ -48,8 +48,6 @@ ENV_NODE = (
           live=True),
     Param("rate", DOUBLE, 2.0, "paced mode: actions applied per second", 0.01, 1000.0, live=True),
     Param("episodes", INTEGER, 40, "episodes a session runs", 1, 1_000_000),
-    Param("session_nonce", STRING, "", "the nonce teachers sign with, published in EnvInfo ('' = 32 random hex "
-          "digits; mtaps session sets one, so a restarted env keeps it)"),
 )
 
 LEARNER_NODE = (
@@ -159,6 +157,13 @@ AUTH = (
           "counted (absent: every id with a key in keystore, or any id when authentication is off)"),
 )
 
+# The session's nonce, which every tag covers: env_node publishes it in EnvInfo; the learner and the teachers,
+# given it, take no EnvInfo with another one (a fake env's).
+NONCE = (
+    Param("session_nonce", STRING, "", "env_node: the nonce it publishes in EnvInfo ('' = 32 random hex digits); "
+          "the others: take only an EnvInfo with it ('' = the first EnvInfo's); mtaps session sets it"),
+)
+
 # A teacher's own key: oracle_teacher and human_teacher sign with it.
 TEACHER_AUTH = (
     Param("key_file", STRING, "", "this teacher's key file (mtaps keys create); '' = unsigned messages, which "
@@ -167,7 +172,7 @@ TEACHER_AUTH = (
 
 GROUPS = {"shared": SHARED, "env_node": ENV_NODE, "learner_node": LEARNER_NODE, "learner_live": LEARNER_LIVE,
           "teacher": TEACHER, "human_teacher": HUMAN_TEACHER, "recorder": RECORDER, "mtaps": MTAPS,
-          "auth": AUTH, "teacher_auth": TEACHER_AUTH}
+          "auth": AUTH, "teacher_auth": TEACHER_AUTH, "nonce": NONCE}
 
 
 def group(name):

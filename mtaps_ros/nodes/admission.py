@@ -62,15 +62,20 @@ class Admission:
 
 class MessageSigner:
     """A teacher's signer: its key file is read when it starts (one that cannot be used: one line, exit 2),
-    the nonce comes with the first EnvInfo. Without a key file its messages go unsigned."""
+    the nonce comes with the first EnvInfo (with `session_nonce`, when given). Without a key file its messages
+    go unsigned."""
 
-    def __init__(self, teacher_id, key_file):
-        self.teacher_id = teacher_id
+    def __init__(self, teacher_id, key_file, session_nonce=""):
+        self.teacher_id, self.pinned_nonce = teacher_id, session_nonce
         try:
             self.key = load_key(key_file) if key_file else None
         except KeystoreError as error:
             raise runtime.BadInput(f"key_file: {error}") from None
         self.signer = None
+
+    def takes(self, nonce):
+        """Whether an EnvInfo with this nonce is the session's (any is, when no nonce was given)."""
+        return not self.pinned_nonce or nonce == self.pinned_nonce
 
     def start(self, nonce):
         if self.key is not None and self.signer is None:

@@ -28,7 +28,7 @@ from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, TeacherEvent, Transition
 
-PARAMS = table.SHARED + table.ENV_NODE + table.AUTH
+PARAMS = table.SHARED + table.ENV_NODE + table.AUTH + table.NONCE
 TIMEOUT_CHECK_PERIOD_S = 0.01
 # After FINISHED the env stays to answer a re-requested last Transition, until the learner has gone.
 FINISHED_LINGER_S = 10.0

@@ -30,7 +30,7 @@ from mtaps_ros.nodes.admission import MessageSigner
 from mtaps_ros.nodes.presence import Presence
 from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, TeacherEvent, Transition
 
-PARAMS = table.HUMAN_TEACHER + table.TEACHER_AUTH
+PARAMS = table.HUMAN_TEACHER + table.TEACHER_AUTH + table.NONCE
 DEFAULT_NODE_NAME = "human_teacher"
 VALUES = {"+": 1, "=": 1, "-": -1}
 UNDO_KEYS = ("u", "\x7f", "\x08")         # u, Backspace (DEL or ^H)
@@ -73,7 +73,8 @@ class HumanTeacher(Node):
         self.p = runtime.declare(self, PARAMS, source)
         self.teacher_id = choose_id(teacher_id, self.p["teacher_id"], self.get_name())
         # Feedback, ARRIVE and LEAVE signed with this person's key (--key, else key_file), once EnvInfo came
-        self.signer = MessageSigner(self.teacher_id, key_file if key_file is not None else self.p["key_file"])
+        self.signer = MessageSigner(self.teacher_id, key_file if key_file is not None else self.p["key_file"],
+                                    self.p["session_nonce"])
         try:
             self.window = CreditWindow(self.p["credit_earliest"], self.p["credit_latest"])
         except ValueError as error:
@@ -110,6 +111,8 @@ class HumanTeacher(Node):
 
     # --- the session -------------------------------------------------------------------------------------
     def on_env_info(self, msg):
+        if not self.signer.takes(msg.session_nonce):
+            return
         self.info = msg
         self.signer.start(msg.session_nonce)
 

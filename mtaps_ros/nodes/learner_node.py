@@ -40,7 +40,7 @@ from mtaps_ros.nodes.streams import StepStream
 from mtaps_ros.nodes.tables_file import TablesFile
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, LearnerStatus, TeacherEvent, Transition
 
-PARAMS = table.SHARED + table.LEARNER_NODE + table.LEARNER_LIVE + table.AUTH
+PARAMS = table.SHARED + table.LEARNER_NODE + table.LEARNER_LIVE + table.AUTH + table.NONCE
 LEARNER_KEYS = tuple(param.name for param in table.LEARNER_NODE if param.name != "tables_file")
 POLL_S = 0.05
 # A LEAVE sent just before a teacher exits may be handled after its liveliness lapse: wait this long first.
@@ -154,6 +154,9 @@ class LearnerNode(Node):
     # --- start-up -----------------------------------------------------------------------------------------
     def on_env_info(self, msg):
         if self.learner is not None:
+            return
+        if self.p["session_nonce"] and msg.session_nonce != self.p["session_nonce"]:
+            self.refusals.refuse("events", "EnvInfo with another session nonce: not this session's env")
             return
         try:
             grid = parse_map(msg.map_text, name=msg.map_name, source="/mtaps/env/info")

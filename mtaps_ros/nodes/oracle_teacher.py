@@ -15,14 +15,14 @@ from mtaps_ros.nodes import runtime
 from mtaps_ros.nodes.streams import StepStream
 from mtaps_ros.nodes.teacher import TeacherNode
 
-PARAMS = table.SHARED + table.TEACHER + table.TEACHER_AUTH
+PARAMS = table.SHARED + table.TEACHER + table.TEACHER_AUTH + table.NONCE
 
 
 class OracleTeacher(TeacherNode):
     def __init__(self, source):
         super().__init__("oracle_teacher")
         self.p = runtime.declare(self, PARAMS, source, self.on_parameters_set)
-        self.use_key(self.p["key_file"])
+        self.use_key(self.p["key_file"], self.p["session_nonce"])
         self.teacher = teacher_params(self.p)
         self.join_episode, self.leave_episode = self.teacher.join_episode, self.teacher.leave_episode
         self.episode = self.join_episode

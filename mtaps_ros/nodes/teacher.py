@@ -30,16 +30,16 @@ class TeacherNode(Node):
         self.episode, self.step = join_episode, 0
         self.finished = False
         self.presence = Presence(self, self.teacher_id)
-        self.use_key("")
+        self.use_key("", "")
         self.feedback = qos.publisher(self, Feedback, "feedback")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, Action, "action", self.on_action)
         qos.subscription(self, EnvState, "env_state", self.on_env_state)
 
-    def use_key(self, key_file):
-        """Sign this teacher's Feedback, ARRIVE and LEAVE with the key in `key_file` ('' = unsigned); a subclass
-        calls it with its key_file parameter once declared."""
-        self.signer = self.presence.signer = MessageSigner(self.teacher_id, key_file)
+    def use_key(self, key_file, session_nonce):
+        """Sign this teacher's Feedback, ARRIVE and LEAVE with the key in `key_file` ('' = unsigned), and take only
+        an EnvInfo with `session_nonce` ('' = the first); a subclass calls it with its parameters once declared."""
+        self.signer = self.presence.signer = MessageSigner(self.teacher_id, key_file, session_nonce)
 
     def respond(self, state, action):
         """The feedback on taking `action` in `state`: +1, -1, 0 (abstain) or None (no reply)."""
@@ -50,6 +50,9 @@ class TeacherNode(Node):
 
     def on_env_info(self, msg):
         if self.grid is not None:
+            return
+        if not self.signer.takes(msg.session_nonce):
+            self.get_logger().warning("ignored an EnvInfo with another session nonce: not this session's env")
             return
         try:
             self.grid = parse_map(msg.map_text, name=msg.map_name, source="/mtaps/env/info")
