@@ -59,4 +59,9 @@ class FeedbackIntake:
         if teacher_id is None or not self.wanted(teacher_id):
             self.unwanted(teacher_id)
             return
-        self.handle(deserialize_message(raw, Feedback))
+        try:
+            msg = deserialize_message(raw, Feedback)
+        except RuntimeError:        # rmw's RMWError: bytes that are no Feedback (cut, or one of an older schema)
+            self.unwanted(teacher_id)
+            return
+        self.handle(msg)
