@@ -7,8 +7,11 @@ import json
 import re
 import subprocess
 
-from conftest import ROOT, VENV
+from conftest import ROOT, VENV, wait_for
+from ros_observer import observing
 from test_faults import PYTHON, assert_learner_equals_runner
+from test_human_teacher import joined, start_teacher, teach, tmux  # noqa: F401  (tmux: the fixture)
+from test_human_teacher import write_config as paced_config
 from test_session import CONFIG, EPISODES, run_session
 
 from mtaps_ros.core.auth import load_keystore
@@ -144,3 +147,27 @@ def test_nodes_refuse_to_start_with_authentication_on_and_no_keystore(tmp_path, 
     done = subprocess.run([VENV / "lib" / "mtaps_ros" / "learner_node", "--ros-args", "-p", f"keystore:={loose}"],
                           env=ros_env, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and "accessible to others" in done.stderr, done.stderr
+
+
+def test_a_person_with_their_key_is_admitted_by_an_authenticated_session(tmp_path, ros_env, processes, tmux):
+    """`mtaps keys create`, then `mtaps teach --id alice --key FILE` against env and learner started by hand
+    with the keystore: alice's ARRIVE and Feedback are signed and admitted, nothing is refused."""
+    keystore = tmp_path / "keys"
+    made = subprocess.run([MTAPS, "keys", "create", keystore, "alice"], capture_output=True, text=True, timeout=60)
+    assert made.returncode == 0, made.stderr
+    config = paced_config(tmp_path)
+    with observing(ros_env) as log:
+        authenticated = ("--ros-args", "--params-file", config, "-p", f"keystore:={keystore}")
+        processes.node("env_node", *authenticated)
+        wait_for(lambda: log.matched.get("/mtaps/transition", 0) >= 1, 30, message="the observer matched")
+        learner = processes.node("learner_node", *authenticated, "-p", "wait_for_subscribers:=1")
+        start_teacher(tmux, tmp_path, "alice", command=f"{MTAPS} teach --id alice --key {keystore / 'alice.key'}")
+        joined(tmux, "alice", log)
+        teach(tmux, "alice", log, "+-+")
+        wait_for(lambda: any(t["teacher_id"] == "alice" and t["feedback_count"] > 0 for s in log.statuses
+                             for t in s["teachers"]) or learner.poll() is not None, 60,
+                 message="a status with alice's feedback counted")
+        processes.stop(learner)
+    text = learner.log_path.read_text()
+    assert "teachers admitted: 1 allow-listed teacher(s), HMAC-SHA256 tags checked; 0 message(s) refused" in text
+    assert re.search(r"feedback applied \(positive/negative/abstain\): alice [1-9]", text), text

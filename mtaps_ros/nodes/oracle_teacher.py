@@ -4,7 +4,8 @@ that judges every Action naming it, from its own seeded random stream, as the he
 The teacher id is the node name: `oracle_teacher --ros-args -r __node:=biased_right --params-file FILE`
 reads the `biased_right` section of FILE. It announces ARRIVE (with join_episode and leave_episode) once it
 has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode or ends.
-likelihood and accuracy can be set while it runs (`ros2 param set`)."""
+likelihood and accuracy can be set while it runs (`ros2 param set`). With `key_file` it signs its Feedback,
+ARRIVE and LEAVE (docs/security.md); `mtaps session` gives it one."""
 import sys
 from dataclasses import replace
 
