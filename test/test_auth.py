@@ -147,6 +147,14 @@ def test_nodes_refuse_to_start_with_authentication_on_and_no_keystore(tmp_path, 
     done = subprocess.run([VENV / "lib" / "mtaps_ros" / "learner_node", "--ros-args", "-p", f"keystore:={loose}"],
                           env=ros_env, capture_output=True, text=True, timeout=60)
     assert done.returncode == 2 and "accessible to others" in done.stderr, done.stderr
+    done = subprocess.run([MTAPS, "session", write_config(tmp_path), "--keystore", loose], env=ros_env,
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2 and "keystore is accessible to others (mode 0755)" in done.stderr, done.stderr
+    assert not any(loose.iterdir())                                  # no key written into it
+    done = subprocess.run([VENV / "lib" / "mtaps_ros" / "oracle_teacher", "--ros-args", "-p",
+                           f"key_file:={tmp_path / 'none.key'}"], env=ros_env, capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 2 and "no such key file" in done.stderr and "Traceback" not in done.stderr
 
 
 def test_a_person_with_their_key_is_admitted_by_an_authenticated_session(tmp_path, ros_env, processes, tmux):
