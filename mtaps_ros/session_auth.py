@@ -29,14 +29,14 @@ class SessionAuth:
 
     def node_args(self):
         """What env_node and learner_node are given beside the config (the config's /** holds the rest)."""
-        args = ["-p", f"session_nonce:={self.nonce}"]
+        args = ["-p", f"session_nonce:=\"{self.nonce}\""]       # quoted: all-decimal digits would be an integer
         args += ["-p", f"allowed_teachers:=[{', '.join(self.allowed)}]"] if self.allowed else []
         return args + (["-p", f"keystore:={self.keystore}"] if self.on else [])
 
     def teacher_args(self, teacher_id):
         """An oracle's: its key, and the nonce, so that it takes no fake env's EnvInfo."""
         key = ["-p", f"key_file:={key_path(self.keystore, teacher_id)}"] if self.on else []
-        return ["-p", f"session_nonce:={self.nonce}", *key]
+        return ["-p", f"session_nonce:=\"{self.nonce}\"", *key]
 
     def observer_gate(self, log):
         """The gate of the session's observer: the learner's checks, on what the session counts."""

@@ -102,7 +102,7 @@ def main():
         info = qos.publisher(node, EnvInfo, "env_info")
         send(info, EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols,
                            num_actions=grid.num_actions, start_state=grid.start, max_moves=40, gamma=0.9,
-                           true_q=true_q(grid, 0.9).ravel().tolist(), session_nonce="0" * 32), "fake EnvInfo")
+                           true_q=true_q(grid, 0.9).ravel().tolist(), session_nonce=[0] * 16), "fake EnvInfo")
     arrive_intruder(0)                  # transient_local: a learner started later gets it too
     deadline = time.monotonic() + args.seconds
     while not stop.requested and time.monotonic() < deadline:

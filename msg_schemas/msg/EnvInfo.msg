@@ -11,5 +11,6 @@ uint32 max_moves
 float64 gamma
 # True Q by value iteration with gamma: rows*cols x num_actions, row-major.
 float64[] true_q
-# The session's nonce for teacher message tags (docs/security.md): 32 random hex digits per session.
-string session_nonce
+# The session's nonce for teacher message tags (docs/security.md): 16 random bytes per session (tags cover
+# their 32 hex digits). Fixed-size, so the CDR stays a multiple of 4 bytes and DDS delivers it unpadded.
+uint8[16] session_nonce

@@ -5,7 +5,7 @@ learner checked it, in the order it was received. Without the keys only signed a
 A bag recorded before authentication existed has no nonce and no tags: it says so, and everything in it
 counts, as it did then."""
 from mtaps_ros.bag.session import LOST
-from mtaps_ros.core.auth import Verdict, Verifier, message_fields
+from mtaps_ros.core.auth import Verdict, Verifier, message_fields, nonce_text
 
 
 def has_tags(session):
@@ -20,15 +20,16 @@ def check_messages(session, keys=None):
     if not has_tags(session):
         return {"checked": False, "note": "recorded before authentication: no nonce, no tags"}, \
             session.feedback, session.events, session.env_info
-    infos = list({info.session_nonce: info for info in reversed(session.env_infos or [session.env_info])}.values())
+    infos = list({nonce_text(info.session_nonce): info
+                  for info in reversed(session.env_infos or [session.env_info])}.values())
     infos.reverse()                     # one per nonce, in the bag's order
     if keys is None:
         report, _ = verdicts(session, None)
-        report["nonces"] = [info.session_nonce for info in infos]
+        report["nonces"] = [nonce_text(info.session_nonce) for info in infos]
         return report, session.feedback, session.events, session.env_info
-    checked = [(verdicts(session, Verifier(keys, info.session_nonce)), info) for info in infos]
+    checked = [(verdicts(session, Verifier(keys, nonce_text(info.session_nonce))), info) for info in infos]
     (report, kept), info = max(checked, key=lambda item: len(item[0][1]["feedback"]) + len(item[0][1]["teacher_event"]))
-    report["other_nonces"] = [other.session_nonce for other in infos if other is not info]
+    report["other_nonces"] = [nonce_text(other.session_nonce) for other in infos if other is not info]
     return report, kept["feedback"], kept["teacher_event"], info
 
 
@@ -51,5 +52,5 @@ def verdicts(session, verifier):
                 verdict = "authentic" if verdict is Verdict.ACCEPTED else verdict.value
             per_kind = counts.setdefault(str(msg.teacher_id), {}).setdefault(kind, {})
             per_kind[verdict] = per_kind.get(verdict, 0) + 1
-    nonce = verifier.nonce if verifier is not None else session.env_info.session_nonce
+    nonce = verifier.nonce if verifier is not None else nonce_text(session.env_info.session_nonce)
     return {"checked": verifier is not None, "nonce": nonce, "teachers": counts}, kept

@@ -97,9 +97,17 @@ def message_fields(kind: str, msg) -> dict:
     return {name: getattr(msg, name, None) for name in GATED_FIELDS[kind]}
 
 
+NONCE_BYTES = 16
+
+
 def new_nonce() -> str:
-    """A session's nonce: 32 random hex digits (what EnvInfo.session_nonce carries)."""
-    return secrets.token_hex(16)
+    """A session's nonce: 32 random hex digits (EnvInfo.session_nonce carries its 16 bytes)."""
+    return secrets.token_hex(NONCE_BYTES)
+
+
+def nonce_text(value) -> str:
+    """The nonce as tags cover it, 32 hex digits, from EnvInfo.session_nonce's 16 bytes (an array or a list)."""
+    return bytes(bytearray(value)).hex()
 
 
 def canonical_bytes(kind: str, nonce: str, fields: Mapping) -> bytes:

@@ -5,7 +5,7 @@ line and exit 2, and moves tags between messages and the core's bytes."""
 import numpy as np
 
 from mtaps_ros.core.auth import (AllowList, KeystoreError, MESSAGE_FIELDS, Signer, TeacherGate, load_key,
-                                 load_keystore, message_fields)
+                                 load_keystore, message_fields, nonce_text)
 from mtaps_ros.nodes import runtime
 
 # What each gated kind counts as in a node's Refusals (and so in LearnerStatus.rejected_*).
@@ -73,13 +73,14 @@ class MessageSigner:
             raise runtime.BadInput(f"key_file: {error}") from None
         self.signer = None
 
-    def takes(self, nonce):
-        """Whether an EnvInfo with this nonce is the session's (any is, when no nonce was given)."""
-        return not self.pinned_nonce or nonce == self.pinned_nonce
+    def takes(self, info):
+        """Whether this EnvInfo is the session's: any is when no nonce was given, else the one with it."""
+        return not self.pinned_nonce or nonce_text(info.session_nonce) == self.pinned_nonce
 
-    def start(self, nonce):
+    def start(self, info):
+        """Sign with the nonce of this EnvInfo from now on."""
         if self.key is not None and self.signer is None:
-            self.signer = Signer(self.teacher_id, self.key, nonce)
+            self.signer = Signer(self.teacher_id, self.key, nonce_text(info.session_nonce))
 
     def sign(self, kind, msg):
         """`msg` signed (unchanged when there is no key, or no nonce yet)."""

@@ -10,6 +10,7 @@ can follow, with whatever feedback came by then.
 Every message is checked against the env's own step: an Action or Feedback for another step, state or
 action is refused and counted (a rate-limited warning names the field). The first valid Action of a step
 is the one applied; the same Action again (the learner's re-request) is answered with the same Transition."""
+import re
 import sys
 import time
 
@@ -19,7 +20,7 @@ from std_msgs.msg import Empty
 
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
-from mtaps_ros.core.auth import new_nonce
+from mtaps_ros.core.auth import NONCE_BYTES, new_nonce
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import MapError, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
@@ -60,6 +61,8 @@ class EnvNode(Node):
         self.refusals = Refusals(self.get_logger())
         # who may teach (docs/security.md): every Feedback and ARRIVE passes the gate first
         self.nonce = self.p["session_nonce"] or new_nonce()
+        if not re.fullmatch(f"[0-9a-f]{{{2 * NONCE_BYTES}}}", self.nonce):
+            raise runtime.BadInput(f"session_nonce: {2 * NONCE_BYTES} hex digits (0-9, a-f) expected")
         self.admission = Admission(self, self.p)
         self.admission.start(self.nonce)
         self.transitions = qos.publisher(self, Transition, "transition")
@@ -85,7 +88,8 @@ class EnvNode(Node):
         grid, gamma = self.grid, self.p["gamma"]
         msg = EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols,
                       num_actions=grid.num_actions, start_state=grid.start, max_moves=self.p["max_moves"],
-                      gamma=gamma, true_q=true_q(grid, gamma).ravel().tolist(), session_nonce=self.nonce)
+                      gamma=gamma, true_q=true_q(grid, gamma).ravel().tolist(),
+                      session_nonce=list(bytes.fromhex(self.nonce)))
         msg.header.stamp = self.get_clock().now().to_msg()
         self.info.publish(msg)
 

@@ -111,10 +111,10 @@ class HumanTeacher(Node):
 
     # --- the session -------------------------------------------------------------------------------------
     def on_env_info(self, msg):
-        if not self.signer.takes(msg.session_nonce):
+        if not self.signer.takes(msg):
             return
         self.info = msg
-        self.signer.start(msg.session_nonce)
+        self.signer.start(msg)
 
     def on_env_state(self, msg):
         self.env, self.env_at = msg, time.monotonic()

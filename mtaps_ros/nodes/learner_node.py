@@ -29,6 +29,7 @@ import numpy as np
 
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
+from mtaps_ros.core.auth import nonce_text
 from mtaps_ros.core.config import learner_params
 from mtaps_ros.core.gridworld import MapError, parse_map
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
@@ -155,7 +156,7 @@ class LearnerNode(Node):
     def on_env_info(self, msg):
         if self.learner is not None:
             return
-        if self.p["session_nonce"] and msg.session_nonce != self.p["session_nonce"]:
+        if self.p["session_nonce"] and nonce_text(msg.session_nonce) != self.p["session_nonce"]:
             self.refusals.refuse("events", "EnvInfo with another session nonce: not this session's env")
             return
         try:
@@ -164,7 +165,7 @@ class LearnerNode(Node):
             self.refusals.refuse("events", f"EnvInfo: {error}")
             return
         self.info, self.grid = msg, grid
-        self.admission.start(msg.session_nonce)
+        self.admission.start(nonce_text(msg.session_nonce))
         self.stream = StepStream(self.p["seed"], self.p["trial"], LEARNER_STREAM, msg.max_moves)
         self.learner = Learner(grid.num_states, grid.num_actions, self.learner_params)
         saved = self.tables.load(self.learner.q_global.shape)       # BadInput: one line, exit 2, file untouched

@@ -51,7 +51,7 @@ class TeacherNode(Node):
     def on_env_info(self, msg):
         if self.grid is not None:
             return
-        if not self.signer.takes(msg.session_nonce):
+        if not self.signer.takes(msg):
             self.get_logger().warning("ignored an EnvInfo with another session nonce: not this session's env")
             return
         try:
@@ -59,7 +59,7 @@ class TeacherNode(Node):
         except MapError as error:
             raise runtime.BadInput(str(error)) from None
         self.gamma, self.max_moves = msg.gamma, msg.max_moves
-        self.signer.start(msg.session_nonce)
+        self.signer.start(msg)
         self.on_map()
         self.presence.arrive(self.join_episode, self.leave_episode, self.describe())
 
