@@ -87,12 +87,13 @@ def main():
         exe = VENV / "lib" / "mtaps_ros"
         logs = {name: open(work / f"{name}.log", "w") for name in ("env_node", "biased_right", "biased_left",
                                                                   "learner_node")}
-        nodes = [subprocess.Popen([exe / "env_node", *ros_args], env=env, stdout=logs["env_node"],
+        trusted = ["-p", "authentication:=false"]         # the flood is the point here, not authentication
+        nodes = [subprocess.Popen([exe / "env_node", *ros_args, *trusted], env=env, stdout=logs["env_node"],
                                   stderr=subprocess.STDOUT)]
         nodes += [subprocess.Popen([exe / "oracle_teacher", *ros_args, "-r", f"__node:={t}"], env=env,
                                    stdout=logs[t], stderr=subprocess.STDOUT) for t in ("biased_right", "biased_left")]
-        nodes.append(subprocess.Popen([exe / "learner_node", *ros_args], env=env, stdout=logs["learner_node"],
-                                      stderr=subprocess.STDOUT))
+        nodes.append(subprocess.Popen([exe / "learner_node", *ros_args, *trusted], env=env,
+                                      stdout=logs["learner_node"], stderr=subprocess.STDOUT))
     time.sleep(args.lead)
     flood_start = time.time()
     rogue = subprocess.run([VENV / "bin" / "python", ROOT / "test" / "rogue.py", "flood", "--ids", "10",

@@ -64,7 +64,7 @@ def test_a_fresh_learner_fed_a_recorded_session_reproduces_its_tables(processes,
     fresh = tmp_path / "fresh"
     recorder = processes.node("recorder", "--ros-args", "-p", f"output:={fresh}", "-p", "topic_prefix:=/mtaps/learner")
     wait_for(lambda: "recording /mtaps/learner/* into" in recorder.log_path.read_text(), 30, message="the recorder")
-    learner = processes.node("learner_node", "--ros-args", "--params-file", CONFIG,
+    learner = processes.node("learner_node", "--ros-args", "--params-file", CONFIG, "-p", "authentication:=false",
                              "-p", f"wait_for_teachers:=[{', '.join(TEACHERS)}]", "-p", "wait_for_subscribers:=1")
     # Following the learner, each reply waits for the learner's Action: on recorded timing alone a learner
     # slowed by a loaded machine got Feedback for steps it had not taken yet, refused it and went its own way.

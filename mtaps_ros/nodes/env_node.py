@@ -12,6 +12,7 @@ people teaching judged it (`step_when: judged`): nodes/env_pace.py.
 Every message is checked against the env's own step: an Action or Feedback for another step, state or
 action is refused and counted (a rate-limited warning names the field). The first valid Action of a step
 is the one applied; the same Action again (the learner's re-request) is answered with the same Transition."""
+import re
 import sys
 import time
 
@@ -22,15 +23,17 @@ from std_msgs.msg import Empty
 
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
+from mtaps_ros.core.auth import NONCE_BYTES, new_nonce
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import BatchedGrid, MapError, env_step, load_map, true_q
 from mtaps_ros.nodes import qos, runtime
+from mtaps_ros.nodes.admission import Admission
 from mtaps_ros.nodes.env_pace import Pace
 from mtaps_ros.nodes.intake import FeedbackIntake
 from mtaps_ros.nodes.refusals import Refusals
 from mtaps_interfaces.msg import Action, EnvInfo, EnvState, TeacherEvent, Transition
 
-PARAMS = table.SHARED + table.ENV_NODE
+PARAMS = table.SHARED + table.ENV_NODE + table.AUTH + table.NONCE
 TIMEOUT_CHECK_PERIOD_S = 0.01
 # After FINISHED the env stays to answer a re-requested last Transition, until the learner has gone.
 FINISHED_LINGER_S = 10.0
@@ -61,6 +64,12 @@ class EnvNode(Node):
         self.finished_at = None       # monotonic time of FINISHED
         self.finished = False         # ends the node's spin loop
         self.refusals = Refusals(self.get_logger())
+        # who may teach (docs/security.md): every Feedback and ARRIVE passes the gate first
+        self.nonce = self.p["session_nonce"] or new_nonce()
+        if not re.fullmatch(f"[0-9a-f]{{{2 * NONCE_BYTES}}}", self.nonce):
+            raise runtime.BadInput(f"session_nonce: {2 * NONCE_BYTES} hex digits (0-9, a-f) expected")
+        self.admission = Admission(self, self.p)
+        self.admission.start(self.nonce)
         self.transitions = qos.publisher(self, Transition, "transition")
         self.info = qos.publisher(self, EnvInfo, "env_info")
         self.env_state = qos.publisher(self, EnvState, "env_state")
@@ -85,7 +94,8 @@ class EnvNode(Node):
         grid, gamma = self.grid, self.p["gamma"]
         msg = EnvInfo(map_name=grid.name, map_text=grid.text, rows=grid.rows, cols=grid.cols,
                       num_actions=grid.num_actions, start_state=grid.start, max_moves=self.p["max_moves"],
-                      gamma=gamma, true_q=true_q(grid, gamma).ravel().tolist())
+                      gamma=gamma, true_q=true_q(grid, gamma).ravel().tolist(),
+                      session_nonce=list(bytes.fromhex(self.nonce)))
         msg.header.stamp = self.get_clock().now().to_msg()
         self.info.publish(msg)
 
@@ -136,7 +146,7 @@ class EnvNode(Node):
 
     def on_teacher_event(self, msg):
         """An arrival: its Feedback may reach the env before the first Action that names it."""
-        if msg.kind == TeacherEvent.ARRIVE:
+        if msg.kind == TeacherEvent.ARRIVE and self.admission.admit("teacher_event", msg, self.refusals.counts):
             self.listen_to([msg.teacher_id])
         self.pace.on_teacher_event(msg)
 
@@ -150,7 +160,7 @@ class EnvNode(Node):
                              "named by no Action")
 
     def on_feedback(self, msg):
-        if self.pace.took_judgement(msg):
+        if not self.admission.admit("feedback", msg, self.refusals.counts) or self.pace.took_judgement(msg):
             return
         if (msg.episode, msg.step) != (self.episode, self.step) or self.finished_at is not None:
             self.refusals.refuse("feedback", lambda: f"from {protocol.clean_text(msg.teacher_id)} for step "
@@ -218,6 +228,7 @@ class EnvNode(Node):
     def close(self):
         """Nothing to save: the env holds no learned state. Its last EnvState reaches the subscribers first."""
         self.env_state.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT_S))
+        self.get_logger().info("teachers admitted: " + self.admission.describe())
         if self.refusals.counts:
             self.get_logger().info("refused: " + ", ".join(f"{n} {k}" for k, n in sorted(self.refusals.counts.items())))
 

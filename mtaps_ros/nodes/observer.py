@@ -8,7 +8,7 @@ from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, Transition
 from mtaps_ros.nodes import qos
 from mtaps_ros.nodes.convert import message_dict, stamp_seconds, status_dict
 from mtaps_ros.nodes.intake import FeedbackIntake, take_all
-from mtaps_ros.protocol import ARRIVE, EVENT_CODES, EVENT_NAMES
+from mtaps_ros.protocol import ARRIVE, EVENT_CODES, EVENT_NAMES, LOST
 
 TRANSITION_FIELDS = ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated",
                      "feedback_from")
@@ -16,9 +16,12 @@ FEEDBACK_FIELDS = ("teacher_id", "episode", "step", "state", "action", "value", 
 
 
 class SessionObserver(Node):
-    def __init__(self, log, context=None):
+    """`admit(kind, msg)` is the session's gate for teacher messages (mtaps_ros/session_auth.py): what the
+    learner refuses is not credited to anybody in the summary either."""
+
+    def __init__(self, log, context=None, admit=lambda kind, msg: True):
         super().__init__("mtaps_session", context=context, start_parameter_services=False)  # fewer to wake
-        self.log = log
+        self.log, self.admit = log, admit
         self.handlers = [qos.subscription(self, Transition, "transition", self.on_transition),
                          qos.subscription(self, TeacherEvent, "teacher_events", self.on_event),
                          qos.subscription(self, LearnerStatus, "status", self.on_status)]
@@ -28,9 +31,12 @@ class SessionObserver(Node):
         self.log.add_transition(message_dict(msg, TRANSITION_FIELDS), stamp_seconds(msg.header.stamp))
 
     def on_feedback(self, msg):
-        self.log.feedback.append(message_dict(msg, FEEDBACK_FIELDS))
+        if self.admit("feedback", msg):
+            self.log.feedback.append(message_dict(msg, FEEDBACK_FIELDS))
 
     def on_event(self, msg):
+        if msg.kind != EVENT_CODES[LOST] and not self.admit("teacher_event", msg):
+            return              # LOST is the learner's, never a teacher's
         if msg.kind == EVENT_CODES[ARRIVE]:
             self.log.teachers.add(msg.teacher_id)
         row = message_dict(msg, ("teacher_id", "episode", "leave_episode", "description"))

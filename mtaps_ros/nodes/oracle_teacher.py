@@ -4,7 +4,8 @@ that judges every Action naming it, from its own seeded random stream, as the he
 The teacher id is the node name: `oracle_teacher --ros-args -r __node:=biased_right --params-file FILE`
 reads the `biased_right` section of FILE. It announces ARRIVE (with join_episode and leave_episode) once it
 has the map from /mtaps/env/info, and sends LEAVE and exits when the session reaches leave_episode or ends.
-likelihood and accuracy can be set while it runs (`ros2 param set`)."""
+likelihood and accuracy can be set while it runs (`ros2 param set`). With `key_file` it signs its Feedback,
+ARRIVE and LEAVE (docs/security.md); `mtaps session` gives it one."""
 import sys
 from dataclasses import replace
 
@@ -15,13 +16,14 @@ from mtaps_ros.nodes import runtime
 from mtaps_ros.nodes.streams import StepStream
 from mtaps_ros.nodes.teacher import TeacherNode
 
-PARAMS = table.SHARED + table.TEACHER
+PARAMS = table.SHARED + table.TEACHER + table.TEACHER_AUTH + table.NONCE
 
 
 class OracleTeacher(TeacherNode):
     def __init__(self, source):
         super().__init__("oracle_teacher")
         self.p = runtime.declare(self, PARAMS, source, self.on_parameters_set)
+        self.use_key(self.p["key_file"], self.p["session_nonce"])
         self.teacher = teacher_params(self.p)
         self.join_episode, self.leave_episode = self.teacher.join_episode, self.teacher.leave_episode
         self.episode = self.join_episode
