@@ -137,7 +137,9 @@ def test_learner_env_and_oracle_callbacks_step_as_the_runner(tmp_path, ros_in_pr
     path = tmp_path / "session.yaml"
     teacher_id = session_config(path, algorithm, dict(teacher), trial)
     config = load_config(path)
-    ros_in_process(["--ros-args", "--params-file", str(path), "-r", f"oracle_teacher:__node:={teacher_id}"])
+    # the test hands the messages over itself: no transport whose senders need authenticating
+    ros_in_process(["--ros-args", "--params-file", str(path), "-r", f"oracle_teacher:__node:={teacher_id}",
+                    "-p", "env_node:authentication:=false", "-p", "learner_node:authentication:=false"])
     env, oracle, learner = EnvNode(str(path)), OracleTeacher(str(path)), LearnerNode(str(path))
     try:
         assert oracle.teacher_id == teacher_id

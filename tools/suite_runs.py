@@ -37,6 +37,10 @@ def stop(processes):
             proc.wait()
 
 
+# After a run's time is up: how long pytest may take to stop what its tests started.
+TEARDOWN_S = 60.0
+
+
 def one_run(repo, work, index, timeout, burners):
     clone = work / f"clone-{index}"
     subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True)
@@ -50,8 +54,14 @@ def one_run(repo, work, index, timeout, burners):
             try:
                 code = make.wait(timeout)
             except subprocess.TimeoutExpired:
-                os.killpg(make.pid, signal.SIGKILL)
-                make.wait()
+                # SIGINT first: pytest then tears its fixtures down, which stop the test's nodes by pid (they
+                # run in sessions of their own, out of reach of a kill of this process group)
+                os.killpg(make.pid, signal.SIGINT)
+                try:
+                    make.wait(TEARDOWN_S)
+                except subprocess.TimeoutExpired:
+                    os.killpg(make.pid, signal.SIGKILL)
+                    make.wait()
                 code = "timeout"
     finally:
         stop(burning)
@@ -68,7 +78,8 @@ def main(argv=None):
     parser.add_argument("--repo", default=".", help="the repository to clone (default: this one)")
     parser.add_argument("--runs", type=int, default=5, help="fresh clones to test, one after another (5)")
     parser.add_argument("--burners", type=int, default=0, help="CPU-burning processes during each run (0)")
-    parser.add_argument("--timeout", type=float, default=1800.0, help="seconds a run may take (1800)")
+    parser.add_argument("--timeout", type=float, default=5400.0,
+                        help="seconds a run may take (5400, as CI allows)")
     parser.add_argument("--keep", metavar="DIR", help="keep the logs in DIR (default: a temporary folder)")
     args = parser.parse_args(argv)
     if args.runs < 1 or args.burners < 0 or args.timeout <= 0:
