@@ -10,6 +10,7 @@ from conftest import ROOT, VENV, wait_for
 from ros_observer import observing
 
 DOC = ROOT / "docs" / "teacher-protocol.md"
+README = ROOT / "README.md"
 TOPIC_PUB = ROOT / "test" / "topic_pub.py"
 TEACHER = "me"
 # A learner declares a teacher whose heartbeat it never matched LOST this long after its ARRIVE
@@ -20,11 +21,11 @@ MAX_MOVES = ("-p", "max_moves:=10")      # short episodes: a status every half s
 PACED_ENV = ("-p", "mode:=paced", "-p", "rate:=20.0", "-p", "episodes:=100000", *MAX_MOVES)
 
 
-def documented_lines():
-    """The doc's `ros2 topic pub` lines as argv lists (after `ros2 topic pub`), by what they publish:
+def documented_lines(path=DOC):
+    """A doc's `ros2 topic pub` lines as argv lists (after `ros2 topic pub`), by what they publish:
     'alive', 'ARRIVE', 'LEAVE', 'feedback'."""
     lines = {}
-    for line in DOC.read_text().splitlines():
+    for line in path.read_text().splitlines():
         if not line.strip().startswith("ros2 topic pub "):
             continue
         argv = shlex.split(line.strip())[3:]
@@ -65,6 +66,10 @@ def topic_pub(processes, argv, name):
 
 def teachers_in(status):
     return [t["teacher_id"] for t in status["teachers"]] if status else []
+
+
+def test_the_readme_gives_the_lines_of_the_teacher_protocol():
+    assert documented_lines(README) == documented_lines(DOC)
 
 
 def test_the_documented_ros2_topic_pub_lines_make_a_teacher(ros_env, processes):
