@@ -42,11 +42,21 @@ def _cut(text, limit):
     return text if len(text) <= limit else f"{text[:limit // 2]}...({len(text)} characters)...{text[-limit // 4:]}"
 
 
+class ParamsFileLoader(yaml.SafeLoader):
+    """The safe loader, also reading `!!python/tuple` as a list. `ros2 launch` hands a node the parameters a
+    launch file gives as a dict in a file written with yaml.dump, where launch_ros has made every list a tuple;
+    rcl reads that tag as a plain sequence, and so must the checks here."""
+
+
+ParamsFileLoader.add_constructor("tag:yaml.org,2002:python/tuple",
+                                 lambda loader, node: loader.construct_sequence(node, deep=True))
+
+
 def read_params_file(path):
     """The YAML mapping of a --params-file; BadInput naming it when it cannot be read (rcl's own error is a
     traceback)."""
     try:
-        document = yaml.safe_load(Path(path).read_text())
+        document = yaml.load(Path(path).read_text(), Loader=ParamsFileLoader)
     except OSError as error:
         raise BadInput(f"{path}: cannot read the parameters file ({error.strerror})") from None
     except (yaml.YAMLError, UnicodeDecodeError) as error:
