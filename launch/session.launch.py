@@ -2,24 +2,31 @@
 default, another with `MTAPS_SESSION_CONFIG=FILE ros2 launch mtaps_ros session.launch.py`.
 
 It mirrors `mtaps session` (mtaps_ros/session.py): env_node, learner_node and one oracle_teacher per entry
-of the config's `mtaps.teachers`, every node reading the same params file. When env_node exits (its
-episodes done), the teachers still running are stopped first (SIGINT: each sends LEAVE), and once every
-teacher has ended the launch shuts down, which stops the learner after it merged their tables (it saves on
-its way out). launch is not installable from PyPI, so this file is not run by the tests; `mtaps session` is
-the tested way to run a session."""
+of the config's `mtaps.teachers`, every node reading the same params file. At the session's end every node
+exits 0 by itself (the teachers and the learner on the env's FINISHED, the learner merging and saving the
+teachers still present; env_node once the learner is gone) and the launch ends with them. When env_node
+exits, a teacher still running is stopped (SIGINT: it sends LEAVE) before the learner: at once when the env
+failed, after TEACHER_GRACE_S when it ended the session (a teacher leaving by itself is not signalled in its
+exit), and once every teacher has ended the launch shuts down, which stops the learner after it merged their
+tables (it saves on its way out). On Ctrl-C launch signals every node at once; the learner then merges the
+teachers still present before it saves. launch is not installable from PyPI, so this file is run by hand
+only (with launch built from its sources); `mtaps session` is the tested way to run a session."""
 import os
 import signal
 
 import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import EmitEvent, RegisterEventHandler
+from launch.actions import EmitEvent, OpaqueFunction, RegisterEventHandler, TimerAction
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown, matches_action
 from launch.events.process import SignalProcess
 from launch_ros.actions import Node
 
 DEFAULT_CONFIG = os.path.join(get_package_share_directory("mtaps_ros"), "config", "sessions", "demo.yaml")
+# A teacher leaves by itself on the env's FINISHED and exits within about 4 s (it first waits up to 2 s for its
+# Feedback, then its LEAVE, to be acknowledged); only one still running this long after the env ended is stopped.
+TEACHER_GRACE_S = 6.0
 
 
 def generate_launch_description():
@@ -41,13 +48,20 @@ def generate_launch_description():
         ended.add(event.action)
         return [shutdown] if env_ended and len(ended) == len(teachers) else None
 
-    def stop_teachers(event, context):
-        env_ended.append(True)
+    def stop_running_teachers(context=None):
         running = [t for t in teachers if t not in ended]
         if not running:
             return [shutdown]
         return [EmitEvent(event=SignalProcess(signal_number=signal.SIGINT, process_matcher=matches_action(t)))
                 for t in running]
+
+    def stop_teachers(event, context):
+        env_ended.append(True)
+        if context.is_shutdown:         # Ctrl-C: launch signals every node already
+            return None
+        if event.returncode != 0 or len(ended) == len(teachers):
+            return stop_running_teachers()
+        return [TimerAction(period=TEACHER_GRACE_S, actions=[OpaqueFunction(function=stop_running_teachers)])]
 
     handlers = [RegisterEventHandler(OnProcessExit(target_action=env, on_exit=stop_teachers))]
     handlers += [RegisterEventHandler(OnProcessExit(target_action=t, on_exit=after_a_teacher)) for t in teachers]
