@@ -17,8 +17,9 @@ TEACHER = "me"
 # (learner_node.LIVELINESS_MATCH_TIMEOUT_S); a status stamped later than that, with the teacher present, shows
 # it was not.
 MATCH_TIMEOUT_S = 3.0
-MAX_MOVES = ("-p", "max_moves:=10")      # short episodes: a status every half second at most
-PACED_ENV = ("-p", "mode:=paced", "-p", "rate:=20.0", "-p", "episodes:=100000", *MAX_MOVES)
+MAX_MOVES = ("-p", "max_moves:=10")      # short episodes: a status every 2 s at most
+FEEDBACK_SUBSCRIBERS = 3     # env, learner and the test's observer
+PACED_ENV = ("-p", "mode:=paced", "-p", "rate:=5.0", "-p", "episodes:=100000", *MAX_MOVES)
 
 
 def documented_lines(path=DOC):
@@ -45,6 +46,12 @@ def with_values(argv, **values):
     message = yaml.safe_load(argv[-1])
     message.update(values)
     return argv[:-1] + [yaml.safe_dump(message, default_flow_style=True).strip()]
+
+
+def with_option(argv, option, value):
+    """A documented line with the value of one of its options changed, as the doc tells a person to."""
+    at = argv.index(option)
+    return argv[:at + 1] + [str(value)] + argv[at + 2:]
 
 
 def without_options(argv, *options):
@@ -91,8 +98,10 @@ def test_the_documented_ros2_topic_pub_lines_make_a_teacher(ros_env, processes):
 
         step = wait_for(lambda: next((t for t in reversed(seen.transitions) if t["stamp"] > later["stamp"]), None),
                         30, message="a step to judge")
-        topic_pub(processes, with_values(lines["feedback"], episode=step["episode"], step=step["step"],
-                                         state=step["state"], action=step["action"]), "feedback")
+        # -w: the feedback subscribers, which the doc says to count; here the observer is a third, like a recorder
+        reply = with_values(lines["feedback"], episode=step["episode"], step=step["step"], state=step["state"],
+                            action=step["action"])
+        topic_pub(processes, with_option(reply, "-w", FEEDBACK_SUBSCRIBERS), "feedback")
         wait_for(lambda: any(t["teacher_id"] == TEACHER and t["feedback_count"] > 0
                              for t in (seen.status or {}).get("teachers", [])), 30,
                  message="the learner applying the hand-made Feedback")
