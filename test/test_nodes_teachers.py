@@ -1,11 +1,12 @@
 """Two oracles present at once both shape the learner; a kill -9 of one is detected through liveliness as
-LOST within 2 s, and its tables are merged into the global ones."""
+LOST within the liveliness lease + 1 s, and its tables are merged into the global ones."""
 import signal
 import time
 
 import numpy as np
 
 from conftest import wait_for
+from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
 from ros_observer import observing
 
 CONFIG = """
@@ -63,12 +64,12 @@ def test_two_teachers_shape_then_kill_9_is_lost_and_merged(tmp_path, ros_env, pr
         processes.stop(teachers["teacher_b"], sig=signal.SIGKILL)
         last_seen = log.status
         killed_at = time.time()
-        lost = wait_for(lambda: next((e for e in log.events if e["kind"] == "LOST"), None), 5,
+        lost = wait_for(lambda: next((e for e in log.events if e["kind"] == "LOST"), None), LIVELINESS_LEASE_S + 5,
                         message="TeacherEvent LOST")
         assert lost["teacher_id"] == "teacher_b"
         detection = lost["stamp"] - killed_at
         print(f"LOST detected {detection:.2f} s after kill -9")
-        assert detection < 2.0
+        assert detection < LIVELINESS_LEASE_S + 1.0     # the lease, the learner's 0.25 s grace, its poll
 
         merged = wait_for(lambda: next((s for s in log.statuses if s["merged_teacher_ids"] == ["teacher_b"]), None),
                           5, message="a status after the merge")

@@ -7,7 +7,8 @@ import sys
 import pytest
 
 import netns
-from two_host_sessions import cut_and_restore, differences, lost_events, session_across, session_local
+from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
+from two_host_sessions import cut_and_restore, differences, lost_events, paced_across, session_across, session_local
 
 DEMO = netns.Path(__file__).resolve().parent.parent / "config" / "sessions" / "demo.yaml"
 UNAVAILABLE = netns.namespaces_unavailable()
@@ -49,18 +50,30 @@ def test_leftovers_of_a_dead_run_are_removed():
         netns.ip("netns", "del", leftover, check=False)
 
 
-@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.0)], indirect=True, ids=["link"])
-def test_a_lockstep_session_across_a_delaying_link_equals_the_local_run(two_hosts, ros_env, tmp_path):
+LOSSY = dict(delay_ms=30, loss=0.02, seed=5)
+
+
+@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.0), LOSSY], indirect=True, ids=["delay", "lossy"])
+def test_a_lockstep_session_across_the_link_equals_the_local_run(two_hosts, ros_env, tmp_path):
     code, across, _ = session_across(two_hosts, ros_env, DEMO, tmp_path)
     assert code == 0 and across is not None
     assert lost_events(across) == []
     assert differences(session_local(ros_env, DEMO, tmp_path), across) == {}
 
 
-# Without loss: over a lossy link a teacher is sometimes falsely LOST before the cut (1 of 3 long runs of
-# bench/two_hosts.py), which the live helper's lease and re-check fix; the cut itself is what is tested here.
-@pytest.mark.parametrize("two_hosts", [dict(delay_ms=30, loss=0.0)], indirect=True, ids=["link"])
-def test_cutting_the_link_gives_lost_within_lease_plus_one_second(two_hosts, ros_env, tmp_path):
-    measured = cut_and_restore(two_hosts, ros_env, tmp_path, cut_after_s=4.0, cut_for_s=3.0, watch_after_s=1.0)
-    assert measured["false_lost"] == 0
-    assert measured["lost_after_cut_s"] is not None and measured["lost_after_cut_s"] <= 2.0, measured
+@pytest.mark.parametrize("two_hosts", [LOSSY], indirect=True, ids=["lossy"])
+def test_a_paced_session_across_a_lossy_link_applies_every_feedback_sent(two_hosts, ros_env, tmp_path):
+    measured = paced_across(two_hosts, ros_env, tmp_path)
+    assert measured["code"] == 0
+    assert sum(measured["sent"].values()) > 50 and measured["applied"] == measured["sent"], measured
+
+
+@pytest.mark.parametrize("two_hosts", [LOSSY], indirect=True, ids=["lossy"])
+def test_cutting_a_lossy_link_gives_lost_within_lease_plus_one_second_and_restoring_it_readmits(
+        two_hosts, ros_env, tmp_path):
+    measured = cut_and_restore(two_hosts, ros_env, tmp_path, cut_after_s=4.0, cut_for_s=5.0,
+                               watch_after_s=LIVELINESS_LEASE_S + 3.0)
+    assert measured["false_lost"] == 0, measured
+    assert measured["lost_after_cut_s"] is not None and measured["lost_after_cut_s"] <= LIVELINESS_LEASE_S + 1.0, \
+        measured
+    assert measured["readmitted_after_restore_s"] is not None, measured

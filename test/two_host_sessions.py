@@ -2,10 +2,12 @@
 and what is measured on them: shared by test_two_hosts.py and bench/two_hosts.py."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import yaml
@@ -43,12 +45,19 @@ def session_local(env, config, out_dir, timeout=120):
 
 
 def result(log):
-    """What a lockstep session must reproduce: every transition (feedback_from included), every feedback,
-    and the learner's final tables."""
+    """What a lockstep session must reproduce: every transition (feedback_from included), every distinct
+    feedback message, and the learner's final tables. A feedback message seen twice is a teacher's answer to
+    a re-requested Action (the learner asks again after reply_timeout and drops the repeat): duplicates()
+    counts those apart."""
     status = log["statuses"][-1]
     return ([tuple(json.dumps(row[k]) for k in RESULT_FIELDS) for row in log["transitions"]],
-            sorted(json.dumps(row, sort_keys=True) for row in log["feedback"]),
+            sorted({json.dumps(row, sort_keys=True) for row in log["feedback"]}),
             (status["global_q"], status["global_f"], status["merged_weights"]))
+
+
+def duplicates(log):
+    """Feedback messages seen more than once (answers to re-requested Actions)."""
+    return len(log["feedback"]) - len({json.dumps(row, sort_keys=True) for row in log["feedback"]})
 
 
 def differences(local, across):
@@ -62,10 +71,23 @@ def differences(local, across):
     if mine[0] != theirs[0]:
         found["transitions differ"] = 1
     if mine[1] != theirs[1]:
-        found["feedback differs"] = 1
+        found["feedback messages missing"] = len(set(mine[1]) - set(theirs[1]))
+        found["feedback messages extra"] = len(set(theirs[1]) - set(mine[1]))
     if mine[2] != theirs[2]:
         found["final tables differ"] = 1
     return found
+
+
+def learner_log_figures(log_dir):
+    """(re-requests, feedback applied per teacher) from the learner's summary in a session's --logs DIR."""
+    text = (Path(log_dir) / "learner_node.log").read_text(errors="replace")
+    re_requests = re.search(r"re-requests (\d+)", text)
+    applied = re.search(r"feedback applied \(positive/negative/abstain\): (.*)", text)
+    per_teacher = {}
+    for part in (applied.group(1).split(", ") if applied and applied.group(1) != "none" else []):
+        teacher, counts = part.rsplit(" ", 1)
+        per_teacher[teacher] = sum(map(int, counts.split("/")))
+    return int(re_requests.group(1)) if re_requests else 0, per_teacher
 
 
 def lost_events(log):
@@ -85,15 +107,61 @@ def long_session_config(out_dir, episodes=400):
     return path
 
 
+def stop(proc):
+    """Ctrl-C a child we started (by pid), then kill -9 it after 15 s."""
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait(5)
+
+
+def observe(hosts, side, env, path):
+    """ros_observer.py on host `side`, writing to `path`; returns the process once it has written."""
+    observer = subprocess.Popen(hosts.argv(side, sys.executable, HERE / "ros_observer.py", path),
+                                env=host_env(env), stdin=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 30
+    while not Path(path).exists() and observer.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return observer
+
+
+def paced_config(out_dir, rate):
+    """The demo session with the env paced at `rate` steps a second."""
+    config = yaml.safe_load((ROOT / "config" / "sessions" / "demo.yaml").read_text())
+    config["env_node"]["ros__parameters"].update(mode="paced", rate=rate)
+    path = Path(out_dir) / "paced.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return path
+
+
+def paced_across(hosts, env, out_dir, rate=4.0):
+    """A paced demo session across the link, with an observer on host B beside the teachers: the distinct
+    feedback messages they sent (seen on B, before the link) against what the learner applied (its summary).
+    Returns {"code": exit code, "sent": {teacher: n}, "applied": {teacher: n}, "re_requests": n}."""
+    observer = observe(hosts, "b", env, Path(out_dir) / "sent.json")
+    try:
+        code, _, _ = session_across(hosts, env, paced_config(out_dir, rate), out_dir)
+    finally:
+        stop(observer)
+    sent = json.loads((Path(out_dir) / "sent.json").read_text())["feedback"]
+    distinct = {json.dumps(row, sort_keys=True): row["teacher_id"] for row in sent}
+    re_requests, applied = learner_log_figures(Path(out_dir) / "across-logs")
+    return {"code": code, "sent": dict(Counter(distinct.values())), "applied": applied, "re_requests": re_requests}
+
+
 def cut_and_restore(hosts, env, out_dir, cut_after_s=6.0, cut_for_s=5.0, watch_after_s=10.0):
     """A long lockstep session across the link: cut it `cut_after_s` after stepping began, restore it
     `cut_for_s` later, watch `watch_after_s` more. Returns {"lost_after_cut_s": s or None, "false_lost": n,
-    "readmitted_after_restore_s": s or None, "steps": n}: the LOST event's stamp minus the cut, and the first
-    transition after the restore whose feedback_from names the teacher (or its new ARRIVE), minus the restore.
+    "readmitted_after_restore_s": s or None, "readmitted_by": "learner" | "teacher" | None, "steps": n}: the
+    LOST event's stamp minus the cut, and the first transition after the restore whose feedback_from names the
+    teacher (or its new ARRIVE), minus the restore; who published that ARRIVE (the learner, hearing the
+    heartbeat again, or the teacher, seeing its own LOST).
     Stamps and the cut are read on host A's clock (both namespaces share the machine's clock)."""
     observed = Path(out_dir) / "observed.json"
-    observer = subprocess.Popen(hosts.argv("a", sys.executable, HERE / "ros_observer.py", observed),
-                                env=host_env(env), stdin=subprocess.DEVNULL, start_new_session=True)
+    observer = observe(hosts, "a", env, observed)
     runner = subprocess.Popen(hosts.argv("a", sys.executable, HERE / "netns_session.py", hosts.names["b"],
                                          long_session_config(out_dir), "--logs", Path(out_dir) / "cut-logs"),
                               env=host_env(env), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
@@ -121,18 +189,14 @@ def cut_and_restore(hosts, env, out_dir, cut_after_s=6.0, cut_for_s=5.0, watch_a
         log = seen()
     finally:
         for proc in (runner, observer):
-            if proc.poll() is None:
-                os.kill(proc.pid, signal.SIGINT)
-                try:
-                    proc.wait(15)
-                except subprocess.TimeoutExpired:
-                    os.kill(proc.pid, signal.SIGKILL)
-                    proc.wait(5)
+            stop(proc)
     lost = [e["stamp"] for e in lost_events(log) if e["teacher_id"] == "biased_right"]
     back = [t["stamp"] for t in log["transitions"] if t["stamp"] > restored_at and "biased_right" in t["feedback_from"]]
-    back += [e["stamp"] for e in log["events"] if e["kind"] == "ARRIVE" and e["stamp"] > restored_at]
+    arrivals = [e for e in log["events"] if e["kind"] == "ARRIVE" and e["stamp"] > restored_at]
+    back += [e["stamp"] for e in arrivals]
     after_cut = [stamp for stamp in lost if stamp >= cut_at]
     return {"lost_after_cut_s": min(after_cut) - cut_at if after_cut else None,
             "false_lost": sum(stamp < cut_at for stamp in lost),
             "readmitted_after_restore_s": min(back) - restored_at if back else None,
+            "readmitted_by": ("learner" if "again" in arrivals[0]["description"] else "teacher") if arrivals else None,
             "steps": len(log["transitions"])}

@@ -15,7 +15,6 @@ import time
 
 from rclpy.duration import Duration
 from rclpy.node import Node
-from std_msgs.msg import Empty
 
 from mtaps_ros import protocol
 from mtaps_ros.core import params as table
@@ -59,7 +58,7 @@ class EnvNode(Node):
         self.transitions = qos.publisher(self, Transition, "transition")
         self.info = qos.publisher(self, EnvInfo, "env_info")
         self.env_state = qos.publisher(self, EnvState, "env_state")
-        self.heartbeat = self.create_publisher(Empty, qos.ENV_ALIVE, qos.ALIVE)   # how the learner notices a kill -9
+        self.heartbeat = qos.heartbeat(self, qos.ENV_ALIVE)   # how the learner notices a kill -9
         self.action_subscription = qos.subscription(self, Action, "action", self.on_action)
         self.listening = set()        # teachers whose Feedback the env reads: every arrived one (bounded)
         FeedbackIntake(self, self.listening.__contains__, self.on_feedback, self.on_unwanted_feedback)
