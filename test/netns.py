@@ -67,9 +67,10 @@ def remove_leftovers():
 class TwoHosts:
     """The namespaces and the relay between them; `run_in(side, argv)` starts a process on a host."""
 
-    def __init__(self, delay_ms=30.0, loss=0.02, seed=0, max_seconds=600.0):
+    def __init__(self, delay_ms=30.0, loss=0.02, seed=0, max_seconds=600.0, multicast=True):
         self.names = {side: f"{PREFIX}{os.getpid()}{side}" for side in "ab"}
         self.delay_ms, self.loss, self.seed, self.max_seconds = delay_ms, loss, seed, max_seconds
+        self.multicast = multicast      # False: no multicast route, so discovery needs ROS_STATIC_PEERS
         self.relay = None
 
     def __enter__(self):
@@ -98,8 +99,9 @@ class TwoHosts:
             ip("link", "set", name, "netns", name)
             self.exec_ip(side, "link", "set", "lo", "up")
             self.exec_ip(side, "addr", "add", f"{ADDRESSES[side]}/24", "dev", name)
-            self.exec_ip(side, "link", "set", name, "up", "multicast", "on")
-            self.exec_ip(side, "route", "add", "224.0.0.0/4", "dev", name)
+            self.exec_ip(side, "link", "set", name, "up", "multicast", "on" if self.multicast else "off")
+            if self.multicast:
+                self.exec_ip(side, "route", "add", "224.0.0.0/4", "dev", name)
 
     def down(self):
         if self.relay is not None and self.relay.poll() is None:

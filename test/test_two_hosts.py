@@ -77,3 +77,12 @@ def test_cutting_a_lossy_link_gives_lost_within_lease_plus_one_second_and_restor
     assert measured["lost_after_cut_s"] is not None and measured["lost_after_cut_s"] <= LIVELINESS_LEASE_S + 1.0, \
         measured
     assert measured["readmitted_after_restore_s"] is not None, measured
+
+
+@pytest.mark.parametrize("two_hosts", [dict(LOSSY, multicast=False)], indirect=True, ids=["no_multicast"])
+def test_without_multicast_static_peers_make_the_same_session(two_hosts, ros_env, tmp_path):
+    """The README's ROS_STATIC_PEERS set-up: no multicast route between (or on) the hosts, each names both."""
+    peers = dict(ros_env, ROS_STATIC_PEERS=";".join(netns.ADDRESSES.values()))
+    code, across, _ = session_across(two_hosts, peers, DEMO, tmp_path)
+    assert code == 0 and across is not None and lost_events(across) == []
+    assert differences(session_local(ros_env, DEMO, tmp_path), across) == {}
