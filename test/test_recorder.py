@@ -15,6 +15,7 @@ from conftest import EXE_DIR, wait_for
 from mtaps_ros.bag import qos
 from mtaps_ros.bag.qos import TOPICS as DESIGN_TOPICS
 from mtaps_ros.bag.reader import BagReader
+from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
 
 PUBLISHER = Path(__file__).with_name("bag_publisher.py")
 
@@ -68,7 +69,7 @@ def test_recorder_records_late_topics_and_latched_messages_and_closes_on_signal(
     env_offer, = qos.load_profiles(topics["/mtaps/env/info"].offered_qos_profiles, "env")
     assert (env_offer["reliability"], env_offer["durability"]) == ("reliable", "transient_local")
     alive_offer, = qos.load_profiles(topics["/mtaps/teachers/late_teacher/alive"].offered_qos_profiles, "alive")
-    assert qos.duration_ns(alive_offer["liveliness_lease_duration"]) == 10**9
+    assert qos.duration_ns(alive_offer["liveliness_lease_duration"]) == round(LIVELINESS_LEASE_S * 1e9)
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as rosbags:
         counts = {c.topic: c.msgcount for c in rosbags.connections}
         assert sum(1 for c, _, raw in rosbags.messages() if rosbags.deserialize(raw, c.msgtype)) == len(expected)

@@ -73,17 +73,17 @@ def load_profiles(text, where):
 def adapted_profile(offered, depth):
     """One profile that every offered profile can serve (a recorder subscribing) or that stands for all of
     them (a player publishing): reliable and transient_local only when every offer is, as rosbag2 adapts,
-    keep_last `depth`, liveliness and lease of the offers when they agree, else automatic and infinite."""
+    keep_last `depth`, the lease of the offers when they agree, else infinite. Liveliness is automatic whatever
+    the offers (a teacher's heartbeat offers manual_by_topic): a recorder asking for it matches every offer,
+    and a player offering it stays alive while it runs, where nobody would assert a manual one."""
     def every(key, value):
         return bool(offered) and all(p[key] == value for p in offered)
 
     leases = {(p["liveliness"], duration_ns(p["liveliness_lease_duration"])) for p in offered}
-    liveliness, lease_ns = leases.pop() if len(leases) == 1 else ("automatic", INFINITE_NS)
-    if liveliness not in ("automatic", "manual_by_topic"):
-        liveliness = "automatic"
+    lease_ns = leases.pop()[1] if len(leases) == 1 else INFINITE_NS
     return profile("reliable" if every("reliability", "reliable") else "best_effort",
                    "transient_local" if every("durability", "transient_local") else "volatile",
-                   depth, "keep_last", liveliness, lease_ns)
+                   depth, "keep_last", "automatic", lease_ns)
 
 
 def incompatibility(requested, offered):
