@@ -13,6 +13,7 @@ from pathlib import Path
 import yaml
 
 from netns import DDS_ENV
+from ros_observer import ObservedLog
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -141,12 +142,12 @@ def paced_across(hosts, env, out_dir, rate=4.0):
     """A paced demo session across the link, with an observer on host B beside the teachers: the distinct
     feedback messages they sent (seen on B, before the link) against what the learner applied (its summary).
     Returns {"code": exit code, "sent": {teacher: n}, "applied": {teacher: n}, "re_requests": n}."""
-    observer = observe(hosts, "b", env, Path(out_dir) / "sent.json")
+    observer = observe(hosts, "b", env, Path(out_dir) / "sent.jsonl")
     try:
         code, _, _ = session_across(hosts, env, paced_config(out_dir, rate), out_dir)
     finally:
         stop(observer)
-    sent = json.loads((Path(out_dir) / "sent.json").read_text())["feedback"]
+    sent = ObservedLog(Path(out_dir) / "sent.jsonl").feedback
     distinct = {json.dumps(row, sort_keys=True): row["teacher_id"] for row in sent}
     re_requests, applied = learner_log_figures(Path(out_dir) / "across-logs")
     return {"code": code, "sent": dict(Counter(distinct.values())), "applied": applied, "re_requests": re_requests}
@@ -160,24 +161,18 @@ def cut_and_restore(hosts, env, out_dir, cut_after_s=6.0, cut_for_s=5.0, watch_a
     teacher (or its new ARRIVE), minus the restore; who published that ARRIVE (the learner, hearing the
     heartbeat again, or the teacher, seeing its own LOST).
     Stamps and the cut are read on host A's clock (both namespaces share the machine's clock)."""
-    observed = Path(out_dir) / "observed.json"
+    observed = Path(out_dir) / "observed.jsonl"
     observer = observe(hosts, "a", env, observed)
     runner = subprocess.Popen(hosts.argv("a", sys.executable, HERE / "netns_session.py", hosts.names["b"],
                                          long_session_config(out_dir), "--logs", Path(out_dir) / "cut-logs"),
                               env=host_env(env), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
-
-    def seen():
-        try:
-            return json.loads(observed.read_text())
-        except (OSError, ValueError):
-            return {}
-
+    seen = ObservedLog(observed)
     try:
         deadline = time.monotonic() + 60
-        while not seen().get("transitions") and time.monotonic() < deadline and runner.poll() is None:
+        while not seen.transitions and time.monotonic() < deadline and runner.poll() is None:
             time.sleep(0.1)
-        if not seen().get("transitions"):
+        if not seen.transitions:
             raise RuntimeError("the session across the link did not start stepping within 60 s")
         time.sleep(cut_after_s)
         cut_at = time.time()
@@ -186,7 +181,7 @@ def cut_and_restore(hosts, env, out_dir, cut_after_s=6.0, cut_for_s=5.0, watch_a
         restored_at = time.time()
         hosts.restore()
         time.sleep(watch_after_s)
-        log = seen()
+        log = {"transitions": seen.transitions, "events": seen.events}
     finally:
         for proc in (runner, observer):
             stop(proc)
