@@ -73,7 +73,8 @@ def main(argv=None):
               f"{sum(measured['applied'].values()):7d} {measured['re_requests']:11d}"
               f"{'' if measured['sent'] == measured['applied'] else '  per teacher differs: ' + str(measured)}",
               flush=True)
-    print(f"{'cut':>3} {'LOST_after_cut_s':>16} {'false_LOST':>10} {'readmitted_after_restore_s':>26} {'by':>8} {'steps':>6}")
+    print(f"{'cut':>3} {'LOST_after_cut_s':>16} {'false_LOST':>10} {'readmitted_after_restore_s':>26} {'by':>8} "
+          f"{'steps':>6}")
     for run in range(args.cuts):
         with netns.TwoHosts(args.delay_ms, args.loss, seed=100 + run) as hosts, tempfile.TemporaryDirectory() as tmp:
             measured = cut_and_restore(hosts, env, tmp)

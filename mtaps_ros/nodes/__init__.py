@@ -3,8 +3,8 @@
 Importing this package makes every mtaps process announce its DDS participant every 0.25 s instead of
 every 3 s, and its reliable writers repair a lost sample within about 0.1 s instead of 3 s (both through
 one Fast DDS profile; an explicit FASTRTPS_DEFAULT_PROFILES_FILE wins). A participant discovers one
-started after it only at its next announcement: measured here under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, 0.04 to 2.7 s
-with the default period, at most 0.4 s with this one. Start-up gating (the learner's wait_for_subscribers,
+started after it only at its next announcement: measured here under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
+0.04 to 2.7 s with the default period, at most 0.4 s with this one. Start-up gating (the learner's wait_for_subscribers,
 the session's discovery check) still decides when the first step may go out; this makes the wait short.
 The variable must be set before rclpy creates the participant, hence at import."""
 import hashlib

@@ -12,14 +12,13 @@ from mtaps_ros.protocol import is_teacher_id  # noqa: F401  (the nodes' one impo
 # machines"). A heartbeat publisher offers MANUAL_BY_TOPIC liveliness and asserts it every
 # LIVELINESS_ASSERT_PERIOD_S from the node's own timer (heartbeat()), so a lease lapses only when
 # LIVELINESS_LEASE_S / LIVELINESS_ASSERT_PERIOD_S = 8 assertions in a row are lost (2 % loss: 0.02**8) or the
-# process is stopped, killed or starved of CPU for the whole lease. Why not AUTOMATIC: rmw_fastrtps then
-# announces every 2/3 of the lease, so one lost announcement lapses the lease (1 s lease, 2 % loss: a teacher
-# falsely LOST in 5 of 11 demo runs), and under CPU load on one machine a 1 s lease lapsed for 0.1 s.
-# Why 2 s and not longer: a cut link (or a kill -9) gives LOST within lease + the learner's 0.25 s grace, and
-# a lockstep env does not step for a teacher that is gone until it is LOST; 2 s keeps LOST inside the
-# session's 3 s LEAVE fallback. Subscribers request AUTOMATIC with the same lease, which a MANUAL_BY_TOPIC
-# offer satisfies (as does any client's AUTOMATIC offer of at most 2 s); one asking for no lease (the
-# recorder) still matches.
+# process is stopped, killed or starved of CPU for the whole lease. Why not AUTOMATIC: rmw_fastrtps sets its
+# announcement period to 2/3 of the lease, so one lost announcement lapses the lease (1 s lease, 2 % loss: a
+# teacher falsely LOST in 5 of 11 demo runs), and under CPU load on one machine a 1 s lease lapsed for 0.1 s.
+# Why 2 s and not longer: a cut link (or a kill -9) gives LOST within lease + the learner's 0.25 s grace (a
+# cut: 2.09-2.30 s), and 2 s keeps LOST inside the session's 3 s LEAVE fallback for a dead teacher.
+# Subscribers request AUTOMATIC with the same lease, which a MANUAL_BY_TOPIC offer satisfies (as does any
+# client's AUTOMATIC offer of at most 2 s); one asking for no lease (the recorder) still matches.
 LIVELINESS_LEASE_S = 2.0
 LIVELINESS_ASSERT_PERIOD_S = 0.25
 
