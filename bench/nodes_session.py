@@ -1,65 +1,25 @@
 #!/usr/bin/env python3
-"""Measure a lockstep live session against the headless runner, side by side, on the same config and trial:
-steps per second of each and their ratio, and the time from a Feedback's header stamp to the learner
-applying it (the learner logs that at shutdown).
+"""A lockstep live session against the bare-rclpy process graph of the same shape (bench/bare_graph.py:
+env, learner and teacher processes, the same topics' message types, QoS and executor, no learning), run
+back to back, alternating which goes first, --repeats times. Printed per pair and as ranges: steps/s of
+each and their ratio (target >= 0.9x), the median time from a Feedback's header stamp to the learner
+applying it and its ratio (target <= 1.1x), and each process's CPU per step.
 
-Usage: .venv/bin/python bench/nodes_session.py [CONFIG] [--scale K] (default config/sessions/demo.yaml, its
-episodes and teacher schedule stretched K = 10 times, for enough steps to time). Runs real processes over DDS
-(ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST here)."""
+The session is CONFIG (default config/sessions/demo.yaml) with its episodes and teacher schedule stretched
+--scale times; its nodes are started as the README starts them by hand, and the bench is the observer
+(bench/live_graph.py). The bare graph takes as many steps, in episodes of the session's mean length, with
+the session's teacher processes named one at a time in turn when the session's teachers come one after
+the other (the demo), else all at once.
+
+Usage: .venv/bin/python bench/nodes_session.py [CONFIG] [--scale K] [--repeats R]"""
 import argparse
-import json
-import os
-import re
-import subprocess
 import sys
 import tempfile
-import time
-from dataclasses import replace
 from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parent.parent
-LATENCY = re.compile(r"applied (\d+) feedback messages; stamp to applied: median ([\d.]+) ms, "
-                     r"p95 ([\d.]+) ms, max ([\d.]+) ms")
-
-
-def live(config):
-    """(steps, steps/s between the first and last transition, latency match) of one `mtaps session`."""
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "session.json"
-        done = subprocess.run([Path(sys.prefix) / "bin" / "mtaps", "session", config, "--json", out,
-                               "--logs", tmp], env=env, capture_output=True, text=True, timeout=600)
-        if done.returncode != 0:
-            sys.exit(f"mtaps session failed:\n{done.stdout}\n{done.stderr}")
-        transitions = json.loads(out.read_text())["transitions"]
-        latency = LATENCY.search((Path(tmp) / "learner_node.log").read_text())
-    seconds = transitions[-1]["stamp"] - transitions[0]["stamp"]
-    return len(transitions), (len(transitions) - 1) / seconds, latency
-
-
-def headless(config_path):
-    """(steps, steps/s) of the headless runner on the session's learner, teachers and trial."""
-    from mtaps_ros.core.config import Condition, load_config
-    from mtaps_ros.core.experiment import run_condition
-
-    class StepCounter:
-        steps = 0
-
-        def transition(self, *args):
-            self.steps += 1
-
-        def __getattr__(self, name):
-            return lambda *args: None
-
-    config = load_config(config_path)
-    session = replace(config, conditions={"session": Condition("session", config.learner, config.session_teachers)})
-    counter = StepCounter()
-    started = time.perf_counter()
-    run_condition(session, "session", trial_ids=(config.shared.trial,), observer=counter)
-    return counter.steps, counter.steps / (time.perf_counter() - started)
+from live_graph import ROOT, headless_steps, hold_free_domain, run_graph, spread
 
 
 def stretched(config, scale, out):
@@ -74,24 +34,54 @@ def stretched(config, scale, out):
     return out
 
 
-def main():
+def teachers_in_turn(config_path, teacher_ids):
+    """Whether the session's teachers are present one after the other (each joins when the previous leaves)."""
+    document = yaml.safe_load(Path(config_path).read_text())
+    windows = [(document[t]["ros__parameters"].get("join_episode", 0),
+                document[t]["ros__parameters"].get("leave_episode", -1)) for t in teacher_ids]
+    return len(windows) > 1 and all(windows[i][1] == windows[i + 1][0] for i in range(len(windows) - 1))
+
+
+def row(run):
+    cpu = run.cpu_per_step_ms
+    return (f"{run.kind:>5} {run.steps:6d} {run.rate:8.1f} {run.latency_median_ms:8.2f} {run.latency_p95_ms:7.2f} "
+            f"{cpu['learner']:8.3f} {cpu['env']:6.3f} {cpu['teachers']:8.3f} {cpu['all']:6.3f}")
+
+
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("config", nargs="?", default=str(ROOT / "config" / "sessions" / "demo.yaml"))
     parser.add_argument("--scale", type=int, default=10, help="stretch the episodes this many times (10)")
-    args = parser.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
+    parser.add_argument("--repeats", type=int, default=3, help="pairs of runs, alternating the order (3)")
+    args = parser.parse_args(argv)
+    sys.stdout.reconfigure(line_buffering=True)
+    domain, lock = hold_free_domain()
+    rates, latencies, extra_cpu = [], [], []
+    with tempfile.TemporaryDirectory(prefix="bench_nodes_session_") as tmp, lock:
         config = stretched(args.config, args.scale, Path(tmp) / "bench.yaml")
-        live_steps, live_rate, latency = live(config)
-        runner_steps, runner_rate = headless(config)
-    print(f"config {args.config}, episodes x{args.scale}")
-    print(f"lockstep live session: {live_steps} steps, {live_rate:.1f} steps/s")
-    print(f"headless runner:       {runner_steps} steps, {runner_rate:.1f} steps/s (same steps: "
-          f"{'yes' if runner_steps == live_steps else 'NO'})")
-    print(f"live / headless:       {live_rate / runner_rate:.4f}")
-    if latency:
-        count, median, p95, worst = latency.groups()
-        print(f"feedback stamp -> applied by the learner ({count} messages): median {median} ms, "
-              f"p95 {p95} ms, max {worst} ms")
+        teacher_ids = list(yaml.safe_load(config.read_text())["mtaps"]["ros__parameters"]["teachers"])
+        in_turn = teachers_in_turn(config, teacher_ids)
+        session = headless_steps(config)
+        steps, episodes, _ = session
+        print(f"config {args.config}, episodes x{args.scale}: {steps} steps in {episodes} episodes, teachers "
+              f"{teacher_ids}{' in turn' if in_turn else ''}; ROS_DOMAIN_ID {domain}")
+        print(" kind  steps  steps/s lat_med   lat95  learner    env teachers    all   (latency ms, CPU ms/step)")
+        for repeat in range(args.repeats):
+            order = ("nodes", "bare") if repeat % 2 == 0 else ("bare", "nodes")
+            runs = {kind: run_graph(kind, config, teacher_ids, session, domain,
+                                    Path(tmp) / f"{kind}{repeat}", in_turn=in_turn) for kind in order}
+            nodes, bare = runs["nodes"], runs["bare"]
+            if nodes.steps != steps:
+                sys.exit(f"the session took {nodes.steps} steps, the headless runner {steps}")
+            for kind in order:
+                print(row(runs[kind]))
+            rates.append(nodes.rate / bare.rate)
+            latencies.append(nodes.latency_median_ms / bare.latency_median_ms)
+            extra_cpu.append(nodes.cpu_per_step_ms["all"] - bare.cpu_per_step_ms["all"])
+            print(f"  pair {repeat + 1}: steps/s nodes/bare {rates[-1]:.2f}x, stamp->applied median nodes/bare "
+                  f"{latencies[-1]:.2f}x, extra CPU {extra_cpu[-1]:.3f} ms/step")
+    print(f"over {args.repeats} pairs: steps/s nodes/bare {spread(rates)}x (target >= 0.9x); stamp->applied "
+          f"nodes/bare {spread(latencies)}x (target <= 1.1x); extra CPU per step {spread(extra_cpu, 3)} ms")
     return 0
 
 

@@ -1,0 +1,288 @@
+"""Runs one lockstep session graph in real processes over DDS and measures it: either the real nodes
+(env_node, the oracle teachers, learner_node, started as the README starts them by hand, with the session's
+params file) or the bare-rclpy graph of the same shape (bench/bare_graph.py). This process is the
+observer in both, as `mtaps session`'s is: it subscribes to the Transitions, Feedback and LearnerStatus.
+
+Measured per run: the steps and steps/s between the first and the last Transition (their header stamps);
+each process's CPU seconds between the observer receiving the first and the last Transition, per step; the
+learner's resident memory (VmRSS at the last step, VmHWM); and the time from each Feedback's header stamp to
+the learner applying it (learner_node logs it at exit, the bare learner writes it).
+
+Used by bench/nodes_session.py and bench/many_teachers.py; not a command of its own."""
+import fcntl
+import json
+import os
+import random
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from dataclasses import replace as dataclass_replace
+from pathlib import Path
+
+import yaml
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+VENV = Path(sys.prefix)
+EXE_DIR = VENV / "lib" / "mtaps_ros"
+BARE = BENCH / "bare_graph.py"
+LATENCY = re.compile(r"applied (\d+) feedback messages; stamp to applied: median ([\d.]+) ms, "
+                     r"p95 ([\d.]+) ms, max ([\d.]+) ms")
+DISCOVERY_TIMEOUT_S = 60.0
+STOP_TIMEOUT_S = 20.0
+
+sys.path.insert(0, str(BENCH))
+from bag_io import cpu_seconds  # noqa: E402
+
+
+def hold_free_domain():
+    """(domain, lock): a ROS_DOMAIN_ID whose lock file (the one test/conftest.py takes) no test or bench
+    holds, held until the lock is closed, so no other run's nodes share the domain with this one."""
+    ids = list(range(1, 101))
+    random.shuffle(ids)
+    for domain in ids:
+        lock = open(f"/tmp/mtaps-test-domain-{domain}.lock", "w")
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return domain, lock
+        except BlockingIOError:
+            lock.close()
+    sys.exit("no free ROS_DOMAIN_ID (1-100)")
+
+
+def ros_env(domain, log_dir):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(log_dir), AMENT_PREFIX_PATH=str(VENV), PYTHONUNBUFFERED="1")
+    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
+    return env
+
+
+def memory_kb(pid):
+    """(VmRSS, VmHWM) of a live process in kB."""
+    fields = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+    return int(fields["VmRSS"].split()[0]), int(fields["VmHWM"].split()[0])
+
+
+@dataclass
+class Run:
+    kind: str                       # "nodes" or "bare"
+    teachers: int
+    steps: int = 0
+    rate: float = 0.0               # steps/s between the first and last Transition stamps
+    latency_median_ms: float = None
+    latency_p95_ms: float = None
+    cpu_per_step_ms: dict = field(default_factory=dict)    # "learner", "env", "teachers" (sum), "all"
+    learner_rss_kb: int = 0
+    learner_hwm_kb: int = 0
+    statuses: int = 0
+    log_dir: str = ""
+
+
+class Observer:
+    """An rclpy node in this process: counts Transitions (keeping their stamps), Feedback and LearnerStatus,
+    and samples the processes' CPU at the first Transition and at the session's last, `last_step`
+    (episode, step)."""
+
+    def __init__(self, last_step):
+        from rclpy.node import Node
+        from mtaps_ros.nodes import qos
+        from mtaps_interfaces.msg import Feedback, LearnerStatus, Transition
+        self.node = Node("bench_observer")
+        self.last_step, self.stamps, self.feedback, self.statuses = last_step, [], 0, 0
+        self.pids, self.cpu_first, self.cpu_last, self.memory = {}, None, None, None
+        qos.subscription(self.node, Transition, "transition", self.on_transition)
+        qos.subscription(self.node, Feedback, "feedback", self.on_feedback)
+        qos.subscription(self.node, LearnerStatus, "status", self.on_status)
+
+    def on_transition(self, msg):
+        self.stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+        if len(self.stamps) == 1:
+            self.cpu_first = self.sample()
+        if (msg.episode, msg.step) == self.last_step and self.cpu_last is None:
+            self.cpu_last = self.sample()
+            self.memory = memory_kb(self.pids["learner"])
+
+    def on_feedback(self, msg):
+        self.feedback += 1
+
+    def on_status(self, msg):
+        self.statuses += 1
+
+    def sample(self):
+        return {name: cpu_seconds(pid) for name, pid in self.pids.items()}
+
+    def discovered(self, teachers):
+        return (self.node.count_publishers("/mtaps/transition") >= 1
+                and self.node.count_publishers("/mtaps/feedback") >= teachers)
+
+
+def session_config(teachers, episodes, out, map_name="env_a", seed=0):
+    """A lockstep DM-TAPS session params file with `teachers` oracles t00, t01, ... present from the first
+    episode to the last: perfect, biased right and biased left in turn. Returns (path, teacher ids)."""
+    ids = [f"t{n:02d}" for n in range(teachers)]
+    models = [{"model": "perfect"}, {"model": "biased", "prefer": "right"}, {"model": "biased", "prefer": "left"}]
+    document = {
+        "/**": {"ros__parameters": {"map": map_name, "seed": seed, "trial": 0, "gamma": 0.9, "max_moves": 40}},
+        "env_node": {"ros__parameters": {"mode": "lockstep", "feedback_timeout": 2.0, "episodes": episodes}},
+        "learner_node": {"ros__parameters": {"algorithm": "dm_taps", "tau": 0.1, "theta": 0.01, "confidence": 1.0,
+                                             "max_teachers": max(100, teachers)}},
+        "mtaps": {"ros__parameters": {"episodes": episodes, "teachers": ids}},
+    }
+    for n, teacher_id in enumerate(ids):
+        document[teacher_id] = {"ros__parameters": dict(models[n % 3], likelihood=0.9, accuracy=1.0,
+                                                        join_episode=0, leave_episode=-1)}
+    out.write_text(yaml.safe_dump(document))
+    return out, ids
+
+
+def headless_steps(config_path):
+    """(steps, episodes, (episode, step) of the last step) of the headless runner on the session's learner,
+    teachers and trial: what the lockstep session must take, step for step."""
+    from mtaps_ros.core.config import Condition, load_config
+    from mtaps_ros.core.experiment import run_condition
+
+    class StepCounter:
+        steps, last = 0, None
+
+        def transition(self, trial, episode, step, *args):
+            self.steps, self.last = self.steps + 1, (episode, step)
+
+        def __getattr__(self, name):
+            return lambda *args: None
+
+    config = load_config(config_path)
+    session = dataclass_replace(config, conditions={"session": Condition("session", config.learner,
+                                                                         config.session_teachers)})
+    counter = StepCounter()
+    run_condition(session, "session", trial_ids=(config.shared.trial,), observer=counter)
+    return counter.steps, config.episodes, counter.last
+
+
+class Processes:
+    """Child processes, each logging to DIR/NAME.log, stopped by pid."""
+
+    def __init__(self, env, log_dir):
+        self.env, self.log_dir, self.procs = env, Path(log_dir), {}
+
+    def start(self, name, argv):
+        log = open(self.log_dir / f"{name}.log", "w")
+        self.procs[name] = subprocess.Popen([str(a) for a in argv], env=self.env, stdin=subprocess.DEVNULL,
+                                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        return self.procs[name]
+
+    def stop(self, name):
+        proc = self.procs[name]
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(5)
+        return proc.returncode
+
+    def stop_all(self, first=()):
+        for name in [*first, *[n for n in reversed(self.procs) if n not in first]]:
+            self.stop(name)
+
+    def failed(self, names=("env", "learner")):
+        """Those of `names` that ended with an error. A teacher that leaves ends by itself and is not polled
+        here: left unreaped, its /proc entry keeps its CPU time for the last sample."""
+        return [name for name in names if name in self.procs and self.procs[name].poll() not in (None, 0)]
+
+
+def spin(executor, until, timeout, processes):
+    deadline = time.monotonic() + timeout
+    while not until() and time.monotonic() < deadline:
+        if processes.failed():
+            sys.exit(f"{processes.failed()[0]} ended with {processes.procs[processes.failed()[0]].returncode}; "
+                     f"logs: {processes.log_dir}")
+        executor.spin_once(timeout_sec=0.05)
+    return until()
+
+
+def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=False, timeout=600.0):
+    """One session graph, `kind` "nodes" or "bare", measured (a Run). `session` is what headless_steps
+    gives; the bare graph takes as many steps, in episodes of steps / episodes (rounded) steps, naming
+    every teacher at every step or, `in_turn`, one after the other (bench/bare_graph.py --in-turn)."""
+    import mtaps_ros.nodes  # noqa: F401  (the nodes' DDS set-up, before rclpy makes this process's participant)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    Path(log_dir).mkdir(parents=True, exist_ok=True)
+    env = ros_env(domain, Path(log_dir))
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    processes = Processes(env, log_dir)
+    rclpy.init(args=[])
+    steps, episodes, last_step = session
+    episode_length = max(1, round(steps / episodes))
+    if kind == "bare":
+        last_step = divmod(steps - 1, episode_length)
+    observer = Observer(last_step)
+    executor = SingleThreadedExecutor()
+    executor.add_node(observer.node)
+    bare_out = Path(log_dir) / "bare_learner.json"
+    ros_args = ["--ros-args", "--params-file", str(config_path)]
+    try:
+        if kind == "nodes":
+            processes.start("env", [EXE_DIR / "env_node", *ros_args])
+            for teacher_id in teacher_ids:
+                processes.start(teacher_id, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher_id}"])
+        else:
+            processes.start("env", [sys.executable, BARE, "env", "--episode-length", episode_length])
+            for teacher_id in teacher_ids:
+                processes.start(teacher_id, [sys.executable, BARE, "teacher", teacher_id])
+        if not spin(executor, lambda: observer.discovered(len(teacher_ids)), DISCOVERY_TIMEOUT_S, processes):
+            sys.exit(f"{kind}: env and teachers not discovered within {DISCOVERY_TIMEOUT_S:.0f} s; logs: {log_dir}")
+        if kind == "nodes":
+            learner = processes.start("learner", [EXE_DIR / "learner_node", *ros_args,
+                                                  "-p", f"wait_for_teachers:=[{', '.join(teacher_ids)}]",
+                                                  "-p", "wait_for_subscribers:=1"])
+        else:
+            learner = processes.start("learner", [sys.executable, BARE, "learner", "--teachers", *teacher_ids,
+                                                  "--steps", steps, "--episode-length", episode_length,
+                                                  "--out", bare_out, *(["--in-turn"] if in_turn else [])])
+        observer.pids = {"learner": learner.pid} | {name: processes.procs[name].pid
+                                                    for name in ["env", *teacher_ids]}
+        if not spin(executor, lambda: observer.cpu_last is not None, timeout, processes):
+            sys.exit(f"{kind}: no last step {last_step} within {timeout:.0f} s ({len(observer.stamps)} of {steps} "
+                     f"steps seen); logs: {log_dir}")
+        if kind == "bare":
+            spin(executor, lambda: learner.poll() is not None, STOP_TIMEOUT_S, processes)
+        processes.stop_all(first=teacher_ids)       # teachers first, as mtaps session stops them
+    finally:
+        processes.stop_all(first=teacher_ids)
+        observer.node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return measured(kind, observer, teacher_ids, processes, bare_out, log_dir)
+
+
+def measured(kind, observer, teacher_ids, processes, bare_out, log_dir):
+    stamps = observer.stamps
+    run = Run(kind, len(teacher_ids), steps=len(stamps), rate=(len(stamps) - 1) / (stamps[-1] - stamps[0]),
+              statuses=observer.statuses, log_dir=str(log_dir))
+    first, last = observer.cpu_first, observer.cpu_last
+    used = {name: last[name] - first[name] for name in last}
+    per_step = 1000.0 / (len(stamps) - 1)
+    run.cpu_per_step_ms = {"learner": used["learner"] * per_step, "env": used["env"] * per_step,
+                           "teachers": sum(used[t] for t in teacher_ids) * per_step,
+                           "all": sum(used.values()) * per_step}
+    run.learner_rss_kb, run.learner_hwm_kb = observer.memory
+    if kind == "nodes":
+        found = LATENCY.search((Path(log_dir) / "learner.log").read_text())
+        if found:
+            run.latency_median_ms, run.latency_p95_ms = float(found.group(2)), float(found.group(3))
+    else:
+        ms = sorted(1000 * x for x in json.loads(bare_out.read_text())["latencies"])
+        run.latency_median_ms, run.latency_p95_ms = statistics.median(ms), ms[int(0.95 * (len(ms) - 1))]
+    return run
+
+
+def spread(values, digits=2):
+    """'min-max' of a list of numbers, or the one number."""
+    low, high = min(values), max(values)
+    return f"{low:.{digits}f}" if len(values) == 1 else f"{low:.{digits}f}-{high:.{digits}f}"
