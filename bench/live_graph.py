@@ -33,6 +33,23 @@ BARE = BENCH / "bare_graph.py"
 LATENCY = re.compile(r"applied (\d+) feedback messages; stamp to applied: median ([\d.]+) ms, "
                      r"p95 ([\d.]+) ms, max ([\d.]+) ms")
 DISCOVERY_TIMEOUT_S = 60.0
+# Runs a script under cProfile timing CPU (process_time), not wall time: on a loaded machine a wall-clock
+# profile charges the waits for a core to whatever call was running.
+PROFILED = """import cProfile, runpy, sys, time
+out, sys.argv = sys.argv[1], sys.argv[2:]
+profile = cProfile.Profile(time.process_time)
+module = sys.argv[0] == "-m"
+sys.argv = sys.argv[1:] if module else sys.argv
+try:
+    if module:
+        profile.runcall(runpy.run_module, sys.argv[0], run_name="__main__", alter_sys=True)
+    else:
+        profile.runcall(runpy.run_path, sys.argv[0], run_name="__main__")
+except SystemExit:
+    pass
+finally:
+    profile.dump_stats(out)
+"""
 STOP_TIMEOUT_S = 20.0
 
 sys.path.insert(0, str(BENCH))
@@ -165,11 +182,14 @@ def headless_steps(config_path):
 class Processes:
     """Child processes, each logging to DIR/NAME.log, stopped by pid."""
 
-    def __init__(self, env, log_dir):
-        self.env, self.log_dir, self.procs = env, Path(log_dir), {}
+    def __init__(self, env, log_dir, profile=()):
+        self.env, self.log_dir, self.procs, self.profile = env, Path(log_dir), {}, set(profile)
 
     def start(self, name, argv):
         log = open(self.log_dir / f"{name}.log", "w")
+        if name in self.profile:
+            script = argv[1:] if argv[0] == sys.executable else argv
+            argv = [sys.executable, "-c", PROFILED, self.log_dir / f"{name}.prof", *script]
         self.procs[name] = subprocess.Popen([str(a) for a in argv], env=self.env, stdin=subprocess.DEVNULL,
                                             stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         return self.procs[name]
@@ -205,17 +225,24 @@ def spin(executor, until, timeout, processes):
     return until()
 
 
-def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=False, timeout=600.0):
+def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=False, timeout=600.0, profile=(),
+              source=None):
     """One session graph, `kind` "nodes" or "bare", measured (a Run). `session` is what headless_steps
     gives; the bare graph takes as many steps, in episodes of steps / episodes (rounded) steps, naming
-    every teacher at every step or, `in_turn`, one after the other (bench/bare_graph.py --in-turn)."""
+    every teacher at every step or, `in_turn`, one after the other (bench/bare_graph.py --in-turn). The
+    processes named in `profile` ("env", "learner", a teacher id) run under cProfile, into LOG_DIR/NAME.prof.
+    With `source` (a directory holding an `mtaps_ros` package, e.g. an earlier commit's) the nodes run from
+    it (`python -m mtaps_ros.nodes.NODE`) instead of the installed executables, to compare two versions in
+    one run."""
     import mtaps_ros.nodes  # noqa: F401  (the nodes' DDS set-up, before rclpy makes this process's participant)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     env = ros_env(domain, Path(log_dir))
+    if source:
+        env["PYTHONPATH"] = str(source)
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    processes = Processes(env, log_dir)
+    processes = Processes(env, log_dir, profile)
     rclpy.init(args=[])
     steps, episodes, last_step = session
     episode_length = max(1, round(steps / episodes))
@@ -226,11 +253,15 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
     executor.add_node(observer.node)
     bare_out = Path(log_dir) / "bare_learner.json"
     ros_args = ["--ros-args", "--params-file", str(config_path)]
+
+    def exe(name):
+        return [sys.executable, "-m", f"mtaps_ros.nodes.{name}"] if source else [EXE_DIR / name]
+
     try:
         if kind == "nodes":
-            processes.start("env", [EXE_DIR / "env_node", *ros_args])
+            processes.start("env", [*exe("env_node"), *ros_args])
             for teacher_id in teacher_ids:
-                processes.start(teacher_id, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher_id}"])
+                processes.start(teacher_id, [*exe("oracle_teacher"), *ros_args, "-r", f"__node:={teacher_id}"])
         else:
             processes.start("env", [sys.executable, BARE, "env", "--episode-length", episode_length])
             for teacher_id in teacher_ids:
@@ -238,7 +269,7 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
         if not spin(executor, lambda: observer.discovered(len(teacher_ids)), DISCOVERY_TIMEOUT_S, processes):
             sys.exit(f"{kind}: env and teachers not discovered within {DISCOVERY_TIMEOUT_S:.0f} s; logs: {log_dir}")
         if kind == "nodes":
-            learner = processes.start("learner", [EXE_DIR / "learner_node", *ros_args,
+            learner = processes.start("learner", [*exe("learner_node"), *ros_args,
                                                   "-p", f"wait_for_teachers:=[{', '.join(teacher_ids)}]",
                                                   "-p", "wait_for_subscribers:=1"])
         else:
@@ -286,3 +317,29 @@ def spread(values, digits=2):
     """'min-max' of a list of numbers, or the one number."""
     low, high = min(values), max(values)
     return f"{low:.{digits}f}" if len(values) == 1 else f"{low:.{digits}f}-{high:.{digits}f}"
+
+
+def run_rounds(variants, config_path, teacher_ids, session, domain, work_dir, repeats, in_turn=False, report=None):
+    """`repeats` rounds of one run per variant ({name: source}: "bare" is the bare graph, any other name the
+    nodes, from `source` or installed when it is None), the order rotated each round so that none always
+    goes first. Returns [{name: Run}] per round; `report(run)` is called after each run."""
+    names = list(variants)
+    rounds = []
+    for repeat in range(repeats):
+        runs = {}
+        for name in names[repeat % len(names):] + names[:repeat % len(names)]:
+            kind = "bare" if name == "bare" else "nodes"
+            runs[name] = run_graph(kind, config_path, teacher_ids, session, domain, Path(work_dir) / f"{name}{repeat}",
+                                   in_turn=in_turn, source=variants[name])
+            runs[name].kind = name
+            if kind == "nodes" and runs[name].steps != session[0]:
+                sys.exit(f"{name}: the session took {runs[name].steps} steps, the headless runner {session[0]}")
+            if report:
+                report(runs[name])
+        rounds.append(runs)
+    return rounds
+
+
+def variants_with(before):
+    """The variants of a comparison: the installed nodes and the bare graph, and the nodes of `before`."""
+    return {"nodes": None, "bare": None} | ({"before": Path(before).resolve()} if before else {})

@@ -11,7 +11,11 @@ The session is CONFIG (default config/sessions/demo.yaml) with its episodes and 
 the session's teacher processes named one at a time in turn when the session's teachers come one after
 the other (the demo), else all at once.
 
-Usage: .venv/bin/python bench/nodes_session.py [CONFIG] [--scale K] [--repeats R]"""
+With --before DIR (a directory holding an earlier `mtaps_ros` package, e.g. `git archive main mtaps_ros |
+tar -x -C DIR`) each repeat also runs the session with the nodes of DIR, in rotating order with the other
+two, so that figures before and after a change of the nodes come from the same run.
+
+Usage: .venv/bin/python bench/nodes_session.py [CONFIG] [--scale K] [--repeats R] [--before DIR]"""
 import argparse
 import sys
 import tempfile
@@ -19,7 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from live_graph import ROOT, headless_steps, hold_free_domain, run_graph, spread
+from live_graph import ROOT, headless_steps, hold_free_domain, run_rounds, spread, variants_with
 
 
 def stretched(config, scale, out):
@@ -44,7 +48,7 @@ def teachers_in_turn(config_path, teacher_ids):
 
 def row(run):
     cpu = run.cpu_per_step_ms
-    return (f"{run.kind:>5} {run.steps:6d} {run.rate:8.1f} {run.latency_median_ms:8.2f} {run.latency_p95_ms:7.2f} "
+    return (f"{run.kind:>6} {run.steps:6d} {run.rate:8.1f} {run.latency_median_ms:8.2f} {run.latency_p95_ms:7.2f} "
             f"{cpu['learner']:8.3f} {cpu['env']:6.3f} {cpu['teachers']:8.3f} {cpu['all']:6.3f}")
 
 
@@ -52,11 +56,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("config", nargs="?", default=str(ROOT / "config" / "sessions" / "demo.yaml"))
     parser.add_argument("--scale", type=int, default=10, help="stretch the episodes this many times (10)")
-    parser.add_argument("--repeats", type=int, default=3, help="pairs of runs, alternating the order (3)")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds of runs, rotating the order (3)")
+    parser.add_argument("--before", metavar="DIR", help="also run the nodes of the mtaps_ros package in DIR")
     args = parser.parse_args(argv)
     sys.stdout.reconfigure(line_buffering=True)
     domain, lock = hold_free_domain()
-    rates, latencies, extra_cpu = [], [], []
+    variants = variants_with(args.before)
     with tempfile.TemporaryDirectory(prefix="bench_nodes_session_") as tmp, lock:
         config = stretched(args.config, args.scale, Path(tmp) / "bench.yaml")
         teacher_ids = list(yaml.safe_load(config.read_text())["mtaps"]["ros__parameters"]["teachers"])
@@ -65,23 +70,17 @@ def main(argv=None):
         steps, episodes, _ = session
         print(f"config {args.config}, episodes x{args.scale}: {steps} steps in {episodes} episodes, teachers "
               f"{teacher_ids}{' in turn' if in_turn else ''}; ROS_DOMAIN_ID {domain}")
-        print(" kind  steps  steps/s lat_med   lat95  learner    env teachers    all   (latency ms, CPU ms/step)")
-        for repeat in range(args.repeats):
-            order = ("nodes", "bare") if repeat % 2 == 0 else ("bare", "nodes")
-            runs = {kind: run_graph(kind, config, teacher_ids, session, domain,
-                                    Path(tmp) / f"{kind}{repeat}", in_turn=in_turn) for kind in order}
-            nodes, bare = runs["nodes"], runs["bare"]
-            if nodes.steps != steps:
-                sys.exit(f"the session took {nodes.steps} steps, the headless runner {steps}")
-            for kind in order:
-                print(row(runs[kind]))
-            rates.append(nodes.rate / bare.rate)
-            latencies.append(nodes.latency_median_ms / bare.latency_median_ms)
-            extra_cpu.append(nodes.cpu_per_step_ms["all"] - bare.cpu_per_step_ms["all"])
-            print(f"  pair {repeat + 1}: steps/s nodes/bare {rates[-1]:.2f}x, stamp->applied median nodes/bare "
-                  f"{latencies[-1]:.2f}x, extra CPU {extra_cpu[-1]:.3f} ms/step")
-    print(f"over {args.repeats} pairs: steps/s nodes/bare {spread(rates)}x (target >= 0.9x); stamp->applied "
-          f"nodes/bare {spread(latencies)}x (target <= 1.1x); extra CPU per step {spread(extra_cpu, 3)} ms")
+        print("  kind  steps  steps/s lat_med   lat95  learner    env teachers    all   (latency ms, CPU ms/step)")
+        rounds = run_rounds(variants, config, teacher_ids, session, domain, tmp, args.repeats, in_turn,
+                            report=lambda run: print(row(run)))
+    for kind in [k for k in variants if k != "bare"]:
+        rates = [r[kind].rate / r["bare"].rate for r in rounds]
+        latencies = [r[kind].latency_median_ms / r["bare"].latency_median_ms for r in rounds]
+        extra_cpu = [r[kind].cpu_per_step_ms["all"] - r["bare"].cpu_per_step_ms["all"] for r in rounds]
+        learner_cpu = [r[kind].cpu_per_step_ms["learner"] - r["bare"].cpu_per_step_ms["learner"] for r in rounds]
+        print(f"{kind} over {args.repeats} rounds: steps/s {kind}/bare {spread(rates)}x (target >= 0.9x); "
+              f"stamp->applied {kind}/bare {spread(latencies)}x (target <= 1.1x); extra CPU per step: all processes "
+              f"{spread(extra_cpu, 3)} ms, learner {spread(learner_cpu, 3)} ms")
     return 0
 
 
