@@ -17,7 +17,8 @@ learner_node records it) and sends the next Action. Episodes are `episode_length
 The learner starts once its Action reaches the env and every teacher and it hears every teacher's Feedback
 publisher, writes FILE.json (latencies, steps) after the last step and exits; env and teachers run until
 SIGINT. With --in-turn the Action names one teacher at a time, each for an equal share of the steps in the
-order given (the demo session's switch from one teacher to the next). bench/nodes_session.py and bench/many_teachers.py run it beside the real nodes."""
+order given (the demo session's switch from one teacher to the next). bench/nodes_session.py and
+bench/many_teachers.py run it beside the real nodes."""
 import argparse
 import copy
 import json

@@ -53,7 +53,7 @@ finally:
 STOP_TIMEOUT_S = 20.0
 
 sys.path.insert(0, str(BENCH))
-from bag_io import cpu_seconds  # noqa: E402
+from bag_io import cpu_seconds, ros_env  # noqa: E402  (ros_env: PYTHONPATH is this tree)
 
 
 def hold_free_domain():
@@ -69,13 +69,6 @@ def hold_free_domain():
         except BlockingIOError:
             lock.close()
     sys.exit("no free ROS_DOMAIN_ID (1-100)")
-
-
-def ros_env(domain, log_dir):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=str(log_dir), AMENT_PREFIX_PATH=str(VENV), PYTHONUNBUFFERED="1")
-    env.pop("_ROS_WHEELS_BOOTSTRAP_COMPLETE", None)
-    return env
 
 
 def memory_kb(pid):
@@ -314,9 +307,11 @@ def measured(kind, observer, teacher_ids, processes, bare_out, log_dir):
 
 
 def spread(values, digits=2):
-    """'min-max' of a list of numbers, or the one number."""
+    """'median (min-max)' of a list of numbers, or the one number: on a shared machine the range is wide."""
     low, high = min(values), max(values)
-    return f"{low:.{digits}f}" if len(values) == 1 else f"{low:.{digits}f}-{high:.{digits}f}"
+    if len(values) == 1:
+        return f"{low:.{digits}f}"
+    return f"{statistics.median(values):.{digits}f} ({low:.{digits}f}-{high:.{digits}f})"
 
 
 def run_rounds(variants, config_path, teacher_ids, session, domain, work_dir, repeats, in_turn=False, report=None):

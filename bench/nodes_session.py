@@ -73,6 +73,10 @@ def main(argv=None):
         print("  kind  steps  steps/s lat_med   lat95  learner    env teachers    all   (latency ms, CPU ms/step)")
         rounds = run_rounds(variants, config, teacher_ids, session, domain, tmp, args.repeats, in_turn,
                             report=lambda run: print(row(run)))
+    for kind in variants:
+        cpu = {part: spread([r[kind].cpu_per_step_ms[part] for r in rounds], 3) for part in ("learner", "env", "all")}
+        print(f"{kind}: steps/s {spread([r[kind].rate for r in rounds], 1)}; CPU ms per step: learner "
+              f"{cpu['learner']}, env {cpu['env']}, all processes {cpu['all']}")
     for kind in [k for k in variants if k != "bare"]:
         rates = [r[kind].rate / r["bare"].rate for r in rounds]
         latencies = [r[kind].latency_median_ms / r["bare"].latency_median_ms for r in rounds]
