@@ -93,7 +93,8 @@ class Run:
 
 
 class Observer:
-    """An rclpy node in this process: counts Transitions (keeping their stamps), Feedback and LearnerStatus,
+    """An rclpy node in this process: counts the steps' Transitions (keeping their stamps; a Transition sent
+    again for a re-requested step counts once), Feedback and LearnerStatus,
     and samples the processes' CPU at the first Transition and at the session's last, `last_step`
     (episode, step)."""
 
@@ -102,13 +103,16 @@ class Observer:
         from mtaps_ros.nodes import qos
         from mtaps_interfaces.msg import Feedback, LearnerStatus, Transition
         self.node = Node("bench_observer")
-        self.last_step, self.stamps, self.feedback, self.statuses = last_step, [], 0, 0
+        self.last_step, self.stamps, self.seen, self.feedback, self.statuses = last_step, [], set(), 0, 0
         self.pids, self.cpu_first, self.cpu_last, self.memory = {}, None, None, None
-        qos.subscription(self.node, Transition, "transition", self.on_transition)
-        qos.subscription(self.node, Feedback, "feedback", self.on_feedback)
+        self.transitions = qos.subscription(self.node, Transition, "transition", self.on_transition)
+        self.feedbacks = qos.subscription(self.node, Feedback, "feedback", self.on_feedback)
         qos.subscription(self.node, LearnerStatus, "status", self.on_status)
 
     def on_transition(self, msg):
+        if (msg.episode, msg.step) in self.seen:
+            return              # the env's answer to a re-requested Action: the same step again
+        self.seen.add((msg.episode, msg.step))
         self.stamps.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
         if len(self.stamps) == 1:
             self.cpu_first = self.sample()
@@ -126,8 +130,9 @@ class Observer:
         return {name: cpu_seconds(pid) for name, pid in self.pids.items()}
 
     def discovered(self, teachers):
-        return (self.node.count_publishers("/mtaps/transition") >= 1
-                and self.node.count_publishers("/mtaps/feedback") >= teachers)
+        """The env's and every teacher's publishers are matched (not only seen in the graph): the bare
+        learner does not wait for this observer, so it must hear the first step."""
+        return self.transitions.get_publisher_count() >= 1 and self.feedbacks.get_publisher_count() >= teachers
 
 
 def session_config(teachers, episodes, out, map_name="env_a", seed=0):

@@ -14,18 +14,28 @@ Every teacher is present for the whole session (perfect, biased right, biased le
 --episodes episodes of --map. The per-step cost of the core alone, with up to 100 teachers, is
 bench/teachers.py's.
 
-Usage: .venv/bin/python bench/many_teachers.py [--teachers 1 5 20] [--episodes 60] [--repeats 2] [--map env_a]
-       [--before DIR]"""
+Usage: .venv/bin/python bench/many_teachers.py [--teachers 1 5 20] [--episodes 60] [--repeats 2]
+       [--map env_a | --map-size N] [--before DIR]"""
 import argparse
 import sys
 import tempfile
 from pathlib import Path
+
+import yaml
 
 from live_graph import headless_steps, hold_free_domain, run_rounds, session_config, spread, variants_with
 from teachers import memory
 
 from mtaps_ros.core.config import resolve_map
 from mtaps_ros.core.gridworld import load_map
+
+
+def open_map(size, out):
+    """An open size x size map file: start in the middle of the top row, a goal in each bottom corner."""
+    rows = ["." * (size // 2) + "S" + "." * (size - size // 2 - 1)] + ["." * size] * (size - 2) \
+        + ["G" + "." * (size - 2) + "G"]
+    out.write_text(yaml.safe_dump({"name": f"open{size}", "grid": "\n".join(rows)}))
+    return out
 
 
 def report(run):
@@ -41,15 +51,19 @@ def main(argv=None):
     parser.add_argument("--episodes", type=int, default=60, help="episodes a session (60)")
     parser.add_argument("--repeats", type=int, default=2, help="rounds of runs per teacher count (2)")
     parser.add_argument("--map", default="env_a", help="a map name of config/maps or a map file (env_a)")
+    parser.add_argument("--map-size", type=int, help="instead of --map, an open N x N map (start at the top's "
+                                                     "middle, goals in the bottom corners): tables that weigh")
     parser.add_argument("--before", metavar="DIR", help="also run the nodes of the mtaps_ros package in DIR "
                                                         "(as bench/nodes_session.py --before)")
     args = parser.parse_args(argv)
     sys.stdout.reconfigure(line_buffering=True)
-    grid = load_map(resolve_map(args.map, None))
     variants = variants_with(args.before)
     domain, lock = hold_free_domain()
     results = []
     with tempfile.TemporaryDirectory(prefix="bench_many_teachers_") as tmp, lock:
+        if args.map_size:
+            args.map = str(open_map(args.map_size, Path(tmp) / "open.yaml"))
+        grid = load_map(resolve_map(args.map, None))
         for count in args.teachers:
             config, ids = session_config(count, args.episodes, Path(tmp) / f"teachers{count}.yaml", args.map)
             rounds = run_rounds(variants, config, ids, headless_steps(config), domain, Path(tmp) / str(count),

@@ -9,6 +9,7 @@ median of --rounds rounds.
 
 Usage: .venv/bin/python bench/wakeups.py [--teachers 0 2 20] [--wakeups 2000] [--rounds 5]"""
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -22,6 +23,8 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from std_msgs.msg import Empty  # noqa: E402
+
+from live_graph import hold_free_domain  # noqa: E402
 
 PUBLISHERS, SUBSCRIPTIONS = 4, 6     # learner_node's data endpoints besides its heartbeat watches
 
@@ -75,6 +78,8 @@ def main(argv=None):
     parser.add_argument("--wakeups", type=int, default=2000)
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args(argv)
+    domain, lock = hold_free_domain()       # a domain of its own, localhost only, as the other benches
+    os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     rclpy.init(args=[])
     print("CPU us per wake-up (one message), median over rounds; publish of the message included")
     print(f"{'teachers':>8} {'defaults':>9} {'quiet':>7} {'saved':>7} {'one_sub':>8}")
@@ -90,6 +95,7 @@ def main(argv=None):
         print(f"{teachers:8d} {median['defaults']:9.1f} {median['quiet']:7.1f} "
               f"{median['defaults'] - median['quiet']:7.1f} {median['one_sub']:8.1f}")
     rclpy.shutdown()
+    lock.close()
     return 0
 
 
