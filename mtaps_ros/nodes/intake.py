@@ -39,8 +39,7 @@ class FeedbackIntake:
         topic, profile = qos.TOPICS["feedback"]
         deep = copy.copy(profile)
         deep.depth = QUEUE_DEPTH
-        self.subscription = node.create_subscription(Feedback, topic, self.on_raw, deep, raw=True,
-                                                     event_callbacks=qos.QUIET_SUBSCRIPTION)
+        self.subscription = node.create_subscription(Feedback, topic, self.on_raw, deep, raw=True)
 
     def on_raw(self, raw):
         self.take(raw)
