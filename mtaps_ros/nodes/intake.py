@@ -39,7 +39,8 @@ class FeedbackIntake:
         topic, profile = qos.TOPICS["feedback"]
         deep = copy.copy(profile)
         deep.depth = QUEUE_DEPTH
-        self.subscription = node.create_subscription(Feedback, topic, self.on_raw, deep, raw=True)
+        self.subscription = node.create_subscription(Feedback, topic, self.on_raw, deep, raw=True,
+                                                     event_callbacks=qos.QUIET_SUBSCRIPTION)
 
     def on_raw(self, raw):
         self.take(raw)

@@ -129,7 +129,7 @@ class LearnerNode(Node):
         qos.subscription(self, EnvState, "env_state", self.on_env_state)
         self.env_watch = self.create_subscription(
             Empty, qos.ENV_ALIVE, lambda msg: None, qos.ALIVE,
-            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness))
+            event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness, use_default_callbacks=False))
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
         self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
         self.intake = FeedbackIntake(
@@ -313,7 +313,9 @@ class LearnerNode(Node):
         teacher = self.teacher(teacher_id)
         if teacher.watch is not None:
             return
-        callbacks = SubscriptionEventCallbacks(liveliness=lambda status: self.on_liveliness(teacher_id, status))
+        # no default event handlers (nodes/qos.py QUIET_*): with N teachers they were 2N more waitables a wake-up
+        callbacks = SubscriptionEventCallbacks(liveliness=lambda status: self.on_liveliness(teacher_id, status),
+                                               use_default_callbacks=False)
         teacher.watch = self.create_subscription(Empty, qos.alive_topic(teacher_id), lambda msg: None, qos.ALIVE,
                                                  event_callbacks=callbacks)
         self.after(LIVELINESS_MATCH_TIMEOUT_S, lambda: teacher.heard or self.declare_lost(teacher_id))

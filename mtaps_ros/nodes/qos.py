@@ -1,6 +1,7 @@
 """rclpy QoS profiles of the /mtaps topics, built from the one table in mtaps_ros/topics.py, and the
 liveliness leases by which the learner notices a dead teacher or a dead env (their alive topics)."""
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 
 from mtaps_ros import topics
@@ -33,11 +34,22 @@ def alive_topic(teacher_id):
     return f"/mtaps/teachers/{teacher_id}/alive"
 
 
+# The data topics' endpoints go without rclpy's default event handlers (a warning on an incompatible QoS or
+# type): each is a waitable that every executor wake-up adds to its wait set, two per endpoint, and they cost
+# a node more than its own callbacks (bench/wakeups.py). Our endpoints take their QoS from the one
+# table, so they cannot disagree among themselves; a foreign endpoint that does still warns on its side.
+# learner_node's heartbeat watches go without them too (with 20 teachers they were 40 waitables): a teacher
+# whose heartbeat offers no lease is never heard, and the learner declares it LOST after 3 s, saying so.
+QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
+
+
 def publisher(node, msg_type, name):
     topic, profile = TOPICS[name]
-    return node.create_publisher(msg_type, topic, profile)
+    return node.create_publisher(msg_type, topic, profile, event_callbacks=QUIET_PUBLISHER)
 
 
 def subscription(node, msg_type, name, callback, **kwargs):
     topic, profile = TOPICS[name]
+    kwargs.setdefault("event_callbacks", QUIET_SUBSCRIPTION)
     return node.create_subscription(msg_type, topic, callback, profile, **kwargs)
