@@ -413,16 +413,19 @@ class Learner:
         return np.where(valid, states, 0), np.where(valid, actions, 0), values, valid
 
     # --- status and persistence -----------------------------------------------------------------------
-    def status(self, trial=0):
-        """One row's tables and counters with the fields of LearnerStatus.msg (lists, not arrays)."""
+    def status(self, trial=0, table=None):
+        """One row's tables and counters with the fields of LearnerStatus.msg: each table a list of floats, or
+        `table(its flat float64 array)` when given (learner_node packs the array's bytes for the message: a list
+        makes a Python float of every number, 13 MB for 20 teachers on a 50x50 map)."""
+        flat = (lambda values: values.ravel().tolist()) if table is None else (lambda values: table(values.ravel()))
         return {
             "episode": max(self.episode, 0),
             "num_states": self.num_states,
             "num_actions": self.num_actions,
-            "global_q": self.q_global[trial].ravel().tolist(),
-            "global_f": self.f_global[trial].ravel().tolist(),
-            "teachers": [{"teacher_id": slot.teacher_id, "q": slot.q[trial].ravel().tolist(),
-                          "f": slot.f[trial].ravel().tolist(),
+            "global_q": flat(self.q_global[trial]),
+            "global_f": flat(self.f_global[trial]),
+            "teachers": [{"teacher_id": slot.teacher_id, "q": flat(slot.q[trial]),
+                          "f": flat(slot.f[trial]),
                           "feedback_count": int(slot.feedback_count[trial])} for slot in self.teachers.values()],
             "merged_teacher_ids": list(self.merged_ids),
             "merged_weights": [float(w[trial]) for w in self.merged_weights],

@@ -1,5 +1,17 @@
 """Messages to and from core values: the only place that knows both the .msg fields and the core's dicts."""
+from array import array
+
+import numpy as np
+
 from mtaps_interfaces.msg import LearnerStatus, TeacherEvent, TeacherTables
+
+
+def doubles(table):
+    """A float64[] field's value from a flat array: its bytes as they are, the same doubles. From a list it cost
+    about 1.5 ms per 10,000 numbers and a Python float each (Learner.status(table=doubles))."""
+    packed = array("d")
+    packed.frombytes(np.ascontiguousarray(table, dtype=np.float64).tobytes())
+    return packed
 
 
 def status_message(status, stamp, extra_rejected=None):

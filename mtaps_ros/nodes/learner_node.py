@@ -641,7 +641,8 @@ class LearnerNode(Node):
         self.save()
 
     def publish_status(self):
-        self.status.publish(convert.status_message(self.learner.status(), self.now(), self.refusals.counts))
+        self.status.publish(convert.status_message(self.learner.status(table=convert.doubles), self.now(),
+                                                   self.refusals.counts))
 
     def periodic_save(self):
         if self.phase == RUNNING and self.learned_since_save:
