@@ -2,6 +2,7 @@
 liveliness leases by which the learner notices a dead teacher or a dead env (their alive topics). The
 reliable writers' repair period (Fast DDS heartbeat) is in the profile of mtaps_ros/nodes/__init__.py."""
 from rclpy.duration import Duration
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty
 
@@ -61,11 +62,26 @@ def heartbeat(node, topic):
     return alive
 
 
+# The data topics' endpoints go without rclpy's default event handlers (a warning on an incompatible QoS or
+# type): each is a waitable that every executor wake-up adds to its wait set, two per endpoint, and they cost
+# a node more than its own callbacks (bench/wakeups.py). Our endpoints take their QoS from the one
+# table, so they cannot disagree among themselves; a foreign endpoint that does still warns on its side.
+# learner_node's heartbeat watches go without them too (with 20 teachers they were 40 waitables): a teacher
+# whose heartbeat offers no lease is never heard, and the learner declares it LOST after 3 s, saying so.
+# Kept on the teacher events: a hand-made teacher whose ARRIVE offers the wrong durability learns why from
+# the learner's log ("offering incompatible QoS ... DURABILITY", docs/teacher-protocol.md).
+QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
+LOUD = {"teacher_events"}
+
+
 def publisher(node, msg_type, name):
     topic, profile = TOPICS[name] if name in TOPICS else BESIDE[name]
-    return node.create_publisher(msg_type, topic, profile)
+    return node.create_publisher(msg_type, topic, profile, event_callbacks=None if name in LOUD else QUIET_PUBLISHER)
 
 
 def subscription(node, msg_type, name, callback, **kwargs):
     topic, profile = TOPICS[name] if name in TOPICS else BESIDE[name]
+    if name not in LOUD:
+        kwargs.setdefault("event_callbacks", QUIET_SUBSCRIPTION)
     return node.create_subscription(msg_type, topic, callback, profile, **kwargs)
