@@ -10,7 +10,12 @@ failed, after TEACHER_GRACE_S when it ended the session (a teacher leaving by it
 exit), and once every teacher has ended the launch shuts down, which stops the learner after it merged their
 tables (it saves on its way out). On Ctrl-C launch signals every node at once; the learner then merges the
 teachers still present before it saves. launch is not installable from PyPI, so this file is run by hand
-only (with launch built from its sources); `mtaps session` is the tested way to run a session."""
+only (with launch built from its sources); `mtaps session` is the tested way to run a session.
+
+Teachers are authenticated as under `mtaps session` (mtaps_ros/session_auth.py, docs/security.md): the
+oracles' keys are made in MTAPS_KEYSTORE (default ~/.ros/mtaps_keys) when missing, and every node is given
+the keystore or its key, the allow-list and one session nonce; `/**: authentication: false` in the config
+turns it off."""
 import os
 import signal
 
@@ -23,7 +28,11 @@ from launch.events import Shutdown, matches_action
 from launch.events.process import SignalProcess
 from launch_ros.actions import Node
 
+from mtaps_ros.core.config import load_config
+from mtaps_ros.session_auth import session_auth
+
 DEFAULT_CONFIG = os.path.join(get_package_share_directory("mtaps_ros"), "config", "sessions", "demo.yaml")
+DEFAULT_KEYSTORE = os.path.join("~", ".ros", "mtaps_keys")
 # A teacher leaves by itself on the env's FINISHED and exits within about 4 s (it first waits up to 2 s for its
 # Feedback, then its LEAVE, to be acknowledged); only one still running this long after the env ended is stopped.
 TEACHER_GRACE_S = 6.0
@@ -34,12 +43,17 @@ def generate_launch_description():
     with open(config) as handle:
         session = yaml.safe_load(handle)["mtaps"]["ros__parameters"]
     teacher_ids = list(session.get("teachers", []))
-    learner_parameters = [config, {"wait_for_teachers": teacher_ids}] if teacher_ids else [config]
+    auth = session_auth(load_config(config), os.path.expanduser(os.environ.get("MTAPS_KEYSTORE", DEFAULT_KEYSTORE)))
+    admission = {"session_nonce": auth.nonce, **({"allowed_teachers": auth.allowed} if auth.allowed else {}),
+                 **({"keystore": auth.keystore} if auth.on else {})}
+    learner_parameters = [config, admission, *([{"wait_for_teachers": teacher_ids}] if teacher_ids else [])]
     env = Node(package="mtaps_ros", executable="env_node", name="env_node",
-               parameters=[config, {"episodes": session["episodes"]}])
+               parameters=[config, admission, {"episodes": session["episodes"]}])
     learner = Node(package="mtaps_ros", executable="learner_node", name="learner_node",
                    parameters=learner_parameters)
-    teachers = [Node(package="mtaps_ros", executable="oracle_teacher", name=teacher_id, parameters=[config])
+    teachers = [Node(package="mtaps_ros", executable="oracle_teacher", name=teacher_id,
+                     parameters=[config, {"session_nonce": auth.nonce,
+                                          **({"key_file": str(auth.keys_path(teacher_id))} if auth.on else {})}])
                 for teacher_id in teacher_ids]
     ended, env_ended = set(), []
     shutdown = EmitEvent(event=Shutdown(reason="the session is over"))

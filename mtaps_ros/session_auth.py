@@ -33,9 +33,12 @@ class SessionAuth:
         args += ["-p", f"allowed_teachers:=[{', '.join(self.allowed)}]"] if self.allowed else []
         return args + (["-p", f"keystore:={self.keystore}"] if self.on else [])
 
+    def keys_path(self, teacher_id):
+        return key_path(self.keystore, teacher_id)
+
     def teacher_args(self, teacher_id):
         """An oracle's: its key, and the nonce, so that it takes no fake env's EnvInfo."""
-        key = ["-p", f"key_file:={key_path(self.keystore, teacher_id)}"] if self.on else []
+        key = ["-p", f"key_file:={self.keys_path(teacher_id)}"] if self.on else []
         return ["-p", f"session_nonce:=\"{self.nonce}\"", *key]
 
     def observer_gate(self, log):
