@@ -1,5 +1,6 @@
 """rclpy's private take_message, used only through nodes/intake.py take_all: every queued message, in order,
-decoded or raw. In one process over real DDS; fails loudly if the pinned rclpy changes that API."""
+decoded or raw, with its message info when asked. In one process over real DDS; fails loudly if the pinned
+rclpy changes that API."""
 import rclpy
 from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message
@@ -30,5 +31,9 @@ def test_take_all_takes_every_queued_message_in_order_decoded_or_raw(ros_env, mo
         assert publisher.wait_for_all_acked(Duration(seconds=30))
         assert [deserialize_message(cdr, Transition).step for cdr in take_all(subscription, raw=True)] == [5]
         assert list(take_all(subscription)) == []
+        publisher.publish(Transition(episode=1, step=6))
+        assert publisher.wait_for_all_acked(Duration(seconds=30))
+        [(cdr, info)] = take_all(subscription, raw=True, with_info=True)      # what the recorder stamps with
+        assert deserialize_message(cdr, Transition).step == 6 and info["received_timestamp"] > 0
     finally:
         rclpy.shutdown(context=context)

@@ -42,22 +42,27 @@ def test_each_session_topic_has_exactly_its_publishers():
     expected = {topics.ACTION.name: {"/mtaps/learner"}, topics.STATUS.name: {"/mtaps/learner"},
                 topics.TRANSITION.name: {"/mtaps/env"}, topics.ENV_INFO.name: {"/mtaps/env"},
                 ENV_STATE: {"/mtaps/env"}, topics.FEEDBACK.name: teachers,
-                topics.TEACHER_EVENTS.name: teachers | {"/mtaps/learner"}}
-    assert set(expected) == {t.name for t in topics.BY_KEY.values()} | {ENV_STATE}
+                topics.TEACHER_EVENTS.name: teachers | {"/mtaps/learner"},
+                topics.MARKERS.name: {"/mtaps/learner"},
+                topics.PACE.name: {"/mtaps/teachers/alice", "/mtaps/pace"}}       # a person's ready key, the experimenter
+    assert set(expected) == {t.name for t in [*topics.BY_KEY.values(), *topics.BESIDE.values()]}
     for topic, publishers in expected.items():
         assert {enclave for enclave, rules in found.items() if may(rules, "publish", topic)} == publishers, topic
     for teacher in TEACHERS:
         alive = f"/mtaps/teachers/{teacher}/alive"
         assert {e for e, rules in found.items() if may(rules, "publish", alive)} == {f"/mtaps/teachers/{teacher}"}
         assert may(found["/mtaps/learner"], "subscribe", alive) and may(found["/mtaps/env"], "subscribe", alive)
+    assert {e for e, rules in found.items() if may(rules, "publish", "/mtaps/teachers/alice/keys")} == \
+        {"/mtaps/teachers/alice"}                                       # the study log
 
 
 def test_every_topic_a_node_reads_is_granted_to_it():
     found = grants()
-    reads = {"/mtaps/env": [topics.ACTION, topics.FEEDBACK, topics.TEACHER_EVENTS],
+    reads = {"/mtaps/env": [topics.ACTION, topics.FEEDBACK, topics.TEACHER_EVENTS, topics.PACE],
              "/mtaps/learner": [topics.TRANSITION, topics.FEEDBACK, topics.TEACHER_EVENTS, topics.ENV_INFO],
              "/mtaps/teachers/alice": [topics.ACTION, topics.TRANSITION, topics.ENV_INFO, topics.STATUS],
-             "/mtaps/recorder": list(topics.BY_KEY.values()),
+             "/mtaps/recorder": [*topics.BY_KEY.values(), *topics.BESIDE.values()],
+             "/mtaps/pace": [topics.ENV_STATE],
              "/mtaps/session": [topics.TRANSITION, topics.FEEDBACK, topics.TEACHER_EVENTS, topics.STATUS]}
     for enclave, needed in reads.items():
         assert all(may(found[enclave], "subscribe", topic.name) for topic in needed), enclave

@@ -34,6 +34,7 @@
             <topic>/mtaps/feedback</topic>
             <topic>/mtaps/teacher_events</topic>
             <topic>/mtaps/teachers/*/alive</topic>
+            <topic>/mtaps/env/control</topic>
           </topics>
         </profile>
       </profiles>
@@ -62,6 +63,7 @@
             <topic>/mtaps/action</topic>
             <topic>/mtaps/learner/status</topic>
             <topic>/mtaps/teacher_events</topic>
+            <topic>/mtaps/markers</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>/mtaps/transition</topic>
@@ -225,6 +227,8 @@
             <topic>/mtaps/feedback</topic>
             <topic>/mtaps/teacher_events</topic>
             <topic>/mtaps/teachers/alice/alive</topic>
+            <topic>/mtaps/teachers/alice/keys</topic>
+            <topic>/mtaps/env/control</topic>
           </topics>
           <topics subscribe="ALLOW">
             <topic>/mtaps/action</topic>
@@ -233,6 +237,20 @@
             <topic>/mtaps/env/state</topic>
             <topic>/mtaps/teacher_events</topic>
             <topic>/mtaps/learner/status</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </context>
+    <!-- the experimenter's `mtaps pace`: pause, resume and start, and the env's answer -->
+    <context path="/mtaps/pace">
+      <profiles>
+        <profile ns="/" node="mtaps_pace">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/mtaps/env/control</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/mtaps/env/state</topic>
           </topics>
         </profile>
       </profiles>

@@ -30,13 +30,14 @@ def cdr_teacher_id(raw):
         return None
 
 
-def take_all(subscription, raw=False):
-    """Every message already queued on `subscription`, taken past the executor (one wake-up for a burst):
-    rclpy's private Subscription.handle.take_message, used only here (test/test_intake.py checks it)."""
+def take_all(subscription, raw=False, with_info=False):
+    """Every message already queued on `subscription`, taken past the executor (one wake-up for a burst), or
+    (message, info) pairs `with_info`: rclpy's private Subscription.handle.take_message, used only here
+    (test/test_intake.py checks it)."""
     handle = subscription.handle
     with handle:            # holds the handle alive while taking; its __enter__ returns nothing
         while (taken := handle.take_message(subscription.msg_type, raw)) is not None:
-            yield taken[0]
+            yield taken if with_info else taken[0]
 
 
 class FeedbackIntake:

@@ -24,6 +24,7 @@ from mtaps_ros.bag import qos
 from mtaps_ros.bag.writer import BagExistsError, BagWriter
 from mtaps_ros.core.params import RECORDER
 from mtaps_ros.nodes import bag_ros, runtime
+from mtaps_ros.nodes.intake import take_all
 
 # A deep reader queue: the recorder must never be the reason a message is missing from the bag.
 SUBSCRIPTION_DEPTH = 1000
@@ -144,10 +145,8 @@ class Recorder(Node):
         self.window.add(topic, cdr, received, info["source_timestamp"] or received)
 
     def drain(self, topic):
-        subscription = self.subscriptions_by_topic[topic]
-        with subscription.handle:
-            while (taken := subscription.handle.take_message(subscription.msg_type, True)) is not None:
-                self.hold(topic, *taken)
+        for cdr, info in take_all(self.subscriptions_by_topic[topic], raw=True, with_info=True):
+            self.hold(topic, cdr, info)
 
     def flush(self, everything=False):
         """Write the messages older than the window (all of them when closing) as one chunk, on disk.
