@@ -44,7 +44,7 @@ def test_each_session_topic_has_exactly_its_publishers():
                 ENV_STATE: {"/mtaps/env"}, topics.FEEDBACK.name: teachers,
                 topics.TEACHER_EVENTS.name: teachers | {"/mtaps/learner"},
                 topics.MARKERS.name: {"/mtaps/learner"},
-                topics.PACE.name: {"/mtaps/teachers/alice", "/mtaps/pace"}}       # a person's ready key, the experimenter
+                topics.PACE.name: {"/mtaps/teachers/alice", "/mtaps/pace"}}     # a ready key; the experimenter
     assert set(expected) == {t.name for t in [*topics.BY_KEY.values(), *topics.BESIDE.values()]}
     for topic, publishers in expected.items():
         assert {enclave for enclave, rules in found.items() if may(rules, "publish", topic)} == publishers, topic
