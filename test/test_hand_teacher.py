@@ -17,6 +17,8 @@ TEACHER = "me"
 # (learner_node.LIVELINESS_MATCH_TIMEOUT_S); a status stamped later than that, with the teacher present, shows
 # it was not.
 MATCH_TIMEOUT_S = 3.0
+# A teacher made of ros2 topic pub lines cannot sign its messages: the env and the learner trust the network.
+TRUSTED = ("-p", "authentication:=false")
 MAX_MOVES = ("-p", "max_moves:=10")      # short episodes: a status every 2 s at most
 FEEDBACK_SUBSCRIBERS = 3     # env, learner and the test's observer
 PACED_ENV = ("-p", "mode:=paced", "-p", "rate:=5.0", "-p", "episodes:=100000", *MAX_MOVES)
@@ -82,12 +84,12 @@ def test_the_readme_gives_the_lines_of_the_teacher_protocol():
 def test_the_documented_ros2_topic_pub_lines_make_a_teacher(ros_env, processes):
     lines = documented_lines()
     assert "transient_local" in lines["ARRIVE"] and "--qos-liveliness-lease-duration-seconds" in lines["alive"]
-    processes.node("env_node", "--ros-args", *PACED_ENV)
+    processes.node("env_node", "--ros-args", *TRUSTED, *PACED_ENV)
     with observing(ros_env) as seen:
         alive = topic_pub(processes, lines["alive"], "alive")
         arrive = topic_pub(processes, lines["ARRIVE"], "arrive")
         # started after the ARRIVE was published: it gets it from the ARRIVE line's history
-        processes.node("learner_node", "--ros-args", *MAX_MOVES, "-p", f"wait_for_teachers:=[{TEACHER}]",
+        processes.node("learner_node", "--ros-args", *TRUSTED, *MAX_MOVES, "-p", f"wait_for_teachers:=[{TEACHER}]",
                        "-p", "wait_for_subscribers:=1")
         admitted = wait_for(lambda: next((s for s in seen.statuses if TEACHER in teachers_in(s)), None), 60,
                             message="the learner admitting the hand-made teacher")
@@ -123,10 +125,10 @@ def test_the_documented_ros2_topic_pub_lines_make_a_teacher(ros_env, processes):
 
 def test_without_the_documented_qos_the_lines_fail_as_the_doc_says(ros_env, processes):
     lines = documented_lines()
-    processes.node("env_node", "--ros-args", *PACED_ENV)
+    processes.node("env_node", "--ros-args", *TRUSTED, *PACED_ENV)
     with observing(ros_env) as seen:
         # the ARRIVE at default durability: the learner's log names the mismatch
-        learner = processes.node("learner_node", "--ros-args", *MAX_MOVES, "-p", "wait_for_subscribers:=1")
+        learner = processes.node("learner_node", "--ros-args", *TRUSTED, *MAX_MOVES, "-p", "wait_for_subscribers:=1")
         topic_pub(processes, without_options(lines["ARRIVE"], "--qos-durability"), "volatile_arrive")
         wait_for(lambda: "offering incompatible QoS" in learner.log_path.read_text(), 60,
                  message="the learner's incompatible-QoS line")

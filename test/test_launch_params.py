@@ -18,7 +18,8 @@ def launch_ros_params_file(path, params):
 def test_a_node_starts_from_the_params_file_ros2_launch_writes(tmp_path, ros_env, processes):
     written = launch_ros_params_file(tmp_path / "launch_params_x", {"wait_for_teachers": ["alpha", "beta"]})
     assert "!!python/tuple" in written.read_text()
-    learner = processes.node("learner_node", "--ros-args", "--params-file", written)
+    learner = processes.node("learner_node", "--ros-args", "--params-file", written,
+                             "-p", "authentication:=false")
     (got,) = param_calls(ros_env, ["get", "learner_node", "wait_for_teachers"])
     assert learner.poll() is None, learner.log_path.read_text()
     assert got["value"] == ["alpha", "beta"]

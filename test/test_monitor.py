@@ -97,6 +97,6 @@ def test_mtaps_pace_says_why_it_could_not(ros_env, processes, tmp_path):
     assert pace("pause", "--wait", "0")[0] == 2 and pace("stop")[0] == 2
     config = tmp_path / "lockstep.yaml"
     config.write_text(PACED.replace("mode: paced, rate: 8.0", "mode: lockstep"))
-    processes.node("env_node", "--ros-args", "--params-file", config)
+    processes.node("env_node", "--ros-args", "--params-file", config, "-p", "authentication:=false")
     code, said = pace("pause", "--wait", "20")
     assert code == 1 and "the session is lockstep" in said and "Traceback" not in said

@@ -44,7 +44,7 @@ def teacher_arrivals(log):
                          ids=["not_admitted", "admitted_by_the_learner"])
 def test_a_teacher_lost_while_running_arrives_again_unless_admitted(ros_env, processes, events, arrives_again):
     with observing(ros_env) as log:
-        processes.node("env_node", "--ros-args", "--params-file", DEMO)
+        processes.node("env_node", "--ros-args", "--params-file", DEMO, "-p", "authentication:=false")
         processes.node("oracle_teacher", "--ros-args", "--params-file", DEMO, "-r", f"__node:={TEACHER}")
         first = wait_for(lambda: teacher_arrivals(log), 30, message="the teacher's ARRIVE")
         before = time.time()
