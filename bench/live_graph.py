@@ -9,10 +9,8 @@ learner's resident memory (VmRSS at the last step, VmHWM); and the time from eac
 the learner applying it (learner_node logs it at exit, the bare learner writes it).
 
 Used by bench/nodes_session.py and bench/many_teachers.py; not a command of its own."""
-import fcntl
 import json
 import os
-import random
 import re
 import signal
 import statistics
@@ -57,18 +55,10 @@ from bag_io import cpu_seconds, ros_env  # noqa: E402  (ros_env: PYTHONPATH is t
 
 
 def hold_free_domain():
-    """(domain, lock): a ROS_DOMAIN_ID whose lock file (the one test/conftest.py takes) no test or bench
-    holds, held until the lock is closed, so no other run's nodes share the domain with this one."""
-    ids = list(range(1, 101))
-    random.shuffle(ids)
-    for domain in ids:
-        lock = open(f"/tmp/mtaps-test-domain-{domain}.lock", "w")
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return domain, lock
-        except BlockingIOError:
-            lock.close()
-    sys.exit("no free ROS_DOMAIN_ID (1-100)")
+    """(domain, lock): a ROS_DOMAIN_ID no test or bench holds (mtaps_ros/domains.py), held until the lock is
+    closed, so no other run's nodes share the domain with this one."""
+    from mtaps_ros import domains
+    return domains.hold_any() or sys.exit("no free ROS_DOMAIN_ID (1-100)")
 
 
 def memory_kb(pid):
@@ -223,6 +213,15 @@ def spin(executor, until, timeout, processes):
     return until()
 
 
+def keyed(keystore, teacher_ids):
+    """A key per teacher in `keystore`: (the env's and learner's arguments, {teacher: its arguments})."""
+    from mtaps_ros.core.auth import create_key, key_path, open_keystore
+    open_keystore(keystore, create=True)
+    for teacher_id in teacher_ids:
+        create_key(keystore, teacher_id)
+    return ["-p", f"keystore:={keystore}"], {t: ["-p", f"key_file:={key_path(keystore, t)}"] for t in teacher_ids}
+
+
 def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=False, timeout=600.0, profile=(),
               source=None):
     """One session graph, `kind` "nodes" or "bare", measured (a Run). `session` is what headless_steps
@@ -251,15 +250,19 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
     executor.add_node(observer.node)
     bare_out = Path(log_dir) / "bare_learner.json"
     ros_args = ["--ros-args", "--params-file", str(config_path)]
+    # the installed nodes as a session runs them, teachers authenticated (an --before package may predate it)
+    keystore = Path(log_dir) / "keys"
+    checked, signed = ([], {t: [] for t in teacher_ids}) if source else keyed(keystore, teacher_ids)
 
     def exe(name):
         return [sys.executable, "-m", f"mtaps_ros.nodes.{name}"] if source else [EXE_DIR / name]
 
     try:
         if kind == "nodes":
-            processes.start("env", [*exe("env_node"), *ros_args])
+            processes.start("env", [*exe("env_node"), *ros_args, *checked])
             for teacher_id in teacher_ids:
-                processes.start(teacher_id, [*exe("oracle_teacher"), *ros_args, "-r", f"__node:={teacher_id}"])
+                processes.start(teacher_id, [*exe("oracle_teacher"), *ros_args, "-r", f"__node:={teacher_id}",
+                                             *signed[teacher_id]])
         else:
             processes.start("env", [sys.executable, BARE, "env", "--episode-length", episode_length])
             for teacher_id in teacher_ids:
@@ -267,7 +270,7 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
         if not spin(executor, lambda: observer.discovered(len(teacher_ids)), DISCOVERY_TIMEOUT_S, processes):
             sys.exit(f"{kind}: env and teachers not discovered within {DISCOVERY_TIMEOUT_S:.0f} s; logs: {log_dir}")
         if kind == "nodes":
-            learner = processes.start("learner", [*exe("learner_node"), *ros_args,
+            learner = processes.start("learner", [*exe("learner_node"), *ros_args, *checked,
                                                   "-p", f"wait_for_teachers:=[{', '.join(teacher_ids)}]",
                                                   "-p", "wait_for_subscribers:=1"])
         else:
