@@ -42,6 +42,7 @@ bench: setup
 	$(PY) bench/experiment.py
 	$(PY) bench/bag_io.py
 	$(PY) bench/nodes_session.py
+	$(PY) bench/many_teachers.py
 
 reproduce: setup
 	for panel in fig2a fig2b fig2c fig2d fig2e fig2f fig2g; do $(VENV)/bin/mtaps experiment config/experiments/$$panel.yaml --out out/$$panel --jobs 2 || exit 1; done
