@@ -4,10 +4,10 @@ rosbag2_bagfile_information:
   relative_file_paths:
   - sample_0.mcap
   starting_time:
-    nanoseconds_since_epoch: 1797333571339260965
+    nanoseconds_since_epoch: 1797344551977314836
   duration:
-    nanoseconds: 3017983667
-  message_count: 405
+    nanoseconds: 1089349161
+  message_count: 407
   topics_with_message_count:
   - topic_metadata:
       name: /mtaps/action
@@ -40,7 +40,7 @@ rosbag2_bagfile_information:
         \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
         \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
         \  avoid_ros_namespace_conventions: false"
-      type_description_hash: RIHS01_8d1130e63b5872dc4b552fa6f2e3f927a8a258d533adeff700c38b9f5029ef1a
+      type_description_hash: RIHS01_bfd8ef5d618eee0e3ecf9951e161a8c2b3fc3ca26feafd090241f1f70d6f6371
     message_count: 94
   - topic_metadata:
       name: /mtaps/teacher_events
@@ -51,7 +51,7 @@ rosbag2_bagfile_information:
         \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
         \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
         \ 854775807\n  avoid_ros_namespace_conventions: false"
-      type_description_hash: RIHS01_58edae16808feabb6dd6a828c2d302498e709ee71fcf44be2175a44c1796cbbb
+      type_description_hash: RIHS01_5eb48c6ee0b06601fab2e0eb0579468379ee73be0b54dd3c35ea1ce1e3eeb275
     message_count: 4
   - topic_metadata:
       name: /mtaps/learner/status
@@ -73,7 +73,7 @@ rosbag2_bagfile_information:
         \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
         \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
         \ 854775807\n  avoid_ros_namespace_conventions: false"
-      type_description_hash: RIHS01_4cc63e66adce689c2eb6a865ed81abed6a6c41c0563a654c79bc6c0efa622138
+      type_description_hash: RIHS01_71d143774ef12c326de6065ff838743fffb652a038835d13da234c8c35dc846b
     message_count: 1
   - topic_metadata:
       name: /mtaps/env/state
@@ -87,6 +87,28 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_a26cceffd4ab2508e74632a450a5cd5292387c4bd70dfe6b6baa899590c729d6
     message_count: 95
   - topic_metadata:
+      name: /mtaps/markers
+      type: visualization_msgs/msg/MarkerArray
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 1\n  reliability: reliable\n\
+        \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
+        \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
+        \ 854775807\n  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+    message_count: 2
+  - topic_metadata:
+      name: /mtaps/env/control
+      type: mtaps_interfaces/msg/PaceControl
+      serialization_format: cdr
+      offered_qos_profiles: "- history: keep_last\n  depth: 100\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
+        \  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  avoid_ros_namespace_conventions: false"
+      type_description_hash: RIHS01_908e8d9aed3efedd8d42fc310afb77cfeb8e1f90ba3b9d975a234da40fcfa372
+    message_count: 0
+  - topic_metadata:
       name: /mtaps/parameter_changes
       type: rcl_interfaces/msg/ParameterEvent
       serialization_format: cdr
@@ -94,24 +116,8 @@ rosbag2_bagfile_information:
         \  durability: transient_local\n  deadline:\n    sec: 9223372036\n    nsec:\
         \ 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness:\
         \ automatic\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec:\
-        \ 854775807\n  avoid_ros_namespace_conventions: false\n- history: unknown\n\
-        \  depth: 0\n  reliability: reliable\n  durability: transient_local\n  deadline:\n\
-        \    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n\
-        \    nsec: 854775807\n  liveliness: automatic\n  liveliness_lease_duration:\n\
-        \    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions:\
-        \ false"
+        \ 854775807\n  avoid_ros_namespace_conventions: false"
       type_description_hash: RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204
-    message_count: 0
-  - topic_metadata:
-      name: /mtaps/teachers/biased_left/alive
-      type: std_msgs/msg/Empty
-      serialization_format: cdr
-      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
-        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
-        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
-        \  liveliness_lease_duration:\n    sec: 1\n    nsec: 0\n  avoid_ros_namespace_conventions:\
-        \ false"
-      type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
     message_count: 0
   - topic_metadata:
       name: /mtaps/teachers/biased_right/alive
@@ -119,8 +125,8 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
         \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
-        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
-        \  liveliness_lease_duration:\n    sec: 1\n    nsec: 0\n  avoid_ros_namespace_conventions:\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: manual_by_topic\n\
+        \  liveliness_lease_duration:\n    sec: 2\n    nsec: 0\n  avoid_ros_namespace_conventions:\
         \ false"
       type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
     message_count: 0
@@ -130,8 +136,19 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
         \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
-        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: automatic\n\
-        \  liveliness_lease_duration:\n    sec: 1\n    nsec: 0\n  avoid_ros_namespace_conventions:\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: manual_by_topic\n\
+        \  liveliness_lease_duration:\n    sec: 2\n    nsec: 0\n  avoid_ros_namespace_conventions:\
+        \ false"
+      type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
+    message_count: 0
+  - topic_metadata:
+      name: /mtaps/teachers/biased_left/alive
+      type: std_msgs/msg/Empty
+      serialization_format: cdr
+      offered_qos_profiles: "- history: unknown\n  depth: 0\n  reliability: reliable\n\
+        \  durability: volatile\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n\
+        \  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: manual_by_topic\n\
+        \  liveliness_lease_duration:\n    sec: 2\n    nsec: 0\n  avoid_ros_namespace_conventions:\
         \ false"
       type_description_hash: RIHS01_20b625256f32d5dbc0d04fee44f43c41e51c70d3502f84b4a08e7a9c26a96312
     message_count: 0
@@ -140,9 +157,9 @@ rosbag2_bagfile_information:
   files:
   - path: sample_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797333571339260965
+      nanoseconds_since_epoch: 1797344551977314836
     duration:
-      nanoseconds: 3017983667
-    message_count: 405
+      nanoseconds: 1089349161
+    message_count: 407
   custom_data: null
   ros_distro: jazzy
