@@ -12,7 +12,6 @@ Used by bench/nodes_session.py and bench/many_teachers.py; not a command of its 
 import json
 import os
 import re
-import signal
 import statistics
 import subprocess
 import sys
@@ -183,15 +182,8 @@ class Processes:
         return self.procs[name]
 
     def stop(self, name):
-        proc = self.procs[name]
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(STOP_TIMEOUT_S)
-            except subprocess.TimeoutExpired:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait(5)
-        return proc.returncode
+        from mtaps_ros import processes
+        return processes.stop(self.procs[name], timeout=STOP_TIMEOUT_S)
 
     def stop_all(self, first=()):
         for name in [*first, *[n for n in reversed(self.procs) if n not in first]]:

@@ -1,6 +1,5 @@
 """Shared fixtures: every test that starts ROS processes gets its own DDS domain, localhost-only discovery,
 a temporary ROS_LOG_DIR, and processes that are cleaned up by pid, with the Fast DDS shm files they left."""
-import os
 import signal
 import subprocess
 import sys
@@ -10,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from mtaps_ros import domains
+from mtaps_ros.processes import stop as stop_process
 from mtaps_ros.wheels import child_environment
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -53,14 +53,7 @@ class Processes:
         return self.start(EXE_DIR / exe, *args, name=exe, **kwargs)
 
     def stop(self, proc, sig=signal.SIGINT, timeout=10.0):
-        if proc.poll() is None:
-            os.kill(proc.pid, sig)
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait(5)
-        return proc.returncode
+        return stop_process(proc, sig, timeout)
 
     def stop_all(self):
         for proc in reversed(self.children):
