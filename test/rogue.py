@@ -2,7 +2,8 @@
 sends what no well-behaved node would, and prints what it sent as one JSON line when it stops.
 
     rogue.py transition --next-state 1000000 | --done     a bad Transition for each Action the learner takes
-    rogue.py action                                       a stray Action for each step the env reaches
+    rogue.py action [--skip N]                            a stray Action for each step the env reaches (after
+                                                          the first N)
     rogue.py feedback --teacher ID                        Feedback as ID for episode 10**9 and past steps
     rogue.py flood --ids 10 --rate 100 --full 1           Feedback from rogue ids, some at full rate
     rogue.py arrive --count 1000                          ARRIVEs of distinct ids in one burst
@@ -26,6 +27,7 @@ def main():
     parser.add_argument("--full", type=int, default=1)
     parser.add_argument("--count", type=int, default=1000)
     parser.add_argument("--limit", type=int, default=10**9)
+    parser.add_argument("--skip", type=int, default=0)
     parser.add_argument("--seconds", type=float, default=3600.0)
     args = parser.parse_args()
 
@@ -60,8 +62,11 @@ def main():
     elif args.mode == "action":
         actions = qos.publisher(node, Action, "action")
 
+        seen = {"states": 0}
+
         def on_state(msg):
-            if msg.phase == EnvState.RUNNING:
+            seen["states"] += 1
+            if msg.phase == EnvState.RUNNING and seen["states"] > args.skip:
                 count(actions, Action(episode=msg.episode, step=msg.step, state=msg.state, action=3))
         qos.subscription(node, EnvState, "env_state", on_state)
     elif args.mode == "feedback":

@@ -104,6 +104,7 @@ def main():
                            num_actions=grid.num_actions, start_state=grid.start, max_moves=40, gamma=0.9,
                            true_q=true_q(grid, 0.9).ravel().tolist(), session_nonce=[0] * 16), "fake EnvInfo")
     arrive_intruder(0)                  # transient_local: a learner started later gets it too
+    print("ready", flush=True)
     deadline = time.monotonic() + args.seconds
     while not stop.requested and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)

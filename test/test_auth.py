@@ -33,7 +33,11 @@ def write_config(tmp_path, extra_shared=""):
 
 
 def start_rogue(processes, *args):
-    return processes.start(PYTHON, ROGUE, *args, name="rogue_teacher")
+    """The rogue, once its endpoints exist: started under load, it could take longer to come up than the
+    session takes to run, and then it had sent nothing."""
+    rogue = processes.start(PYTHON, ROGUE, *args, name="rogue_teacher")
+    wait_for(lambda: "ready" in rogue.log_path.read_text().split(), 60, message="the rogue")
+    return rogue
 
 
 def rogue_sent(processes, rogue):

@@ -120,9 +120,10 @@ def no_teachers(tmp_path, episodes, learner=""):
 def test_a_stray_action_for_the_current_step_hangs_nobody(tmp_path, ros_env, processes):
     config = no_teachers(tmp_path, 300)
     with observing(ros_env) as log:
+        # the rogue first, acting from the 21st step on: started after the nodes on a loaded machine, it came
+        # up after the session's end
+        rogue = start_rogue(processes, "action", "--limit", "100", "--skip", "20")
         env, _, learner = start_by_hand(processes, config, "-p", "wait_for_subscribers:=1")
-        wait_for(lambda: len(log.transitions) > 20, 60, message="steps")
-        rogue = start_rogue(processes, "action", "--limit", "100")
         assert learner.wait(120) == 0 and env.wait(30) == 0       # the session ended: nobody waited forever
     assert rogue_sent(processes, rogue) == 100
     env_log, learner_log = env.log_path.read_text(), learner.log_path.read_text()
@@ -327,8 +328,13 @@ def test_a_late_subscriber_learns_the_current_step_and_everybody_the_end(tmp_pat
     config = no_teachers(tmp_path, 300)
     with observing(ros_env) as log:
         env, _, learner = start_by_hand(processes, config, "-p", "wait_for_subscribers:=1")
+        # the watcher's process is up first and subscribes late: a process started late under load could
+        # come up after the session's end, but a subscription made late is what this is about
+        watcher = processes.start(PYTHON, "-c", WATCH_STATE, name="watch", stdin=subprocess.PIPE)
+        wait_for(lambda: "up" in watcher.log_path.read_text().split(), 60, message="the watcher's process")
         wait_for(lambda: len(log.transitions) > 100, 60, message="steps")
-        watcher = processes.start(PYTHON, "-c", WATCH_STATE, name="watch")
+        watcher.stdin.write(b"subscribe\n")
+        watcher.stdin.flush()
         assert watcher.wait(120) == 0
         assert learner.wait(60) == 0 and env.wait(30) == 0           # FINISHED: both end on their own
     first, last = (json.loads(line) for line in watcher.log_path.read_text().strip().splitlines()[-2:])
@@ -340,8 +346,11 @@ WATCH_STATE = """
 import json, mtaps_ros.nodes, rclpy
 from mtaps_ros.nodes import qos
 from mtaps_interfaces.msg import EnvState
+import sys
 rclpy.init()
 node = rclpy.create_node("watch")
+print("up", flush=True)
+sys.stdin.readline()                # the test says when: mid-session
 seen = []
 qos.subscription(node, EnvState, "env_state", seen.append)
 while not seen or seen[-1].phase != EnvState.FINISHED:
