@@ -87,7 +87,9 @@ def test_fuzzed_transitions_and_feedback_at_the_live_learner_change_nothing(tmp_
     rogue = start_rogue(processes, "fuzz", "--teacher", "biased_right")
     logs = tmp_path / "logs"
     log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json", "--logs", logs)
-    assert rogue_sent(processes, rogue) > 40
+    # the session's 40 steps can run before the rogue's subscription is matched (it was at step 20 in one idle
+    # run): at least 10 steps fuzzed, each a Transition and a Feedback
+    assert rogue_sent(processes, rogue) >= 20
     last = log["statuses"][-1]
     assert last["rejected_transitions"] > 0 and last["rejected_feedback"] > 0
     assert "Traceback" not in (logs / "learner_node.log").read_text()
