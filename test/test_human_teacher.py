@@ -55,11 +55,19 @@ def feedback_table(rows, shape):
     return table
 
 
+def run_in_blank_pane(tmux, command, target):
+    """Type `command` into the pane once tmux blanked it: what an earlier command left on the screen (its
+    EXIT=, its last screen) would otherwise answer the waits for this one until the shell gets to run it."""
+    tmux.run("send-keys", "-R", "-t", target)
+    tmux.run("clear-history", "-t", target)
+    tmux.type(command, "Enter", target=target)
+
+
 def start_teacher(tmux, tmp_path, teacher_id, target="0", command=None):
     """Start the teacher in the pane between two snapshots of the terminal settings, and its exit code after."""
     before, after = tmp_path / f"{teacher_id}{target}.before", tmp_path / f"{teacher_id}{target}.after"
     command = command or f"{EXE_DIR / 'human_teacher'} --ros-args -p teacher_id:={teacher_id}"
-    tmux.type(f"clear; stty -g > {before}; {command}; echo EXIT=$?; stty -g > {after}", "Enter", target=target)
+    run_in_blank_pane(tmux, f"stty -g > {before}; {command}; echo EXIT=$?; stty -g > {after}", target)
     wait_screen(tmux, lambda s: "teaching the robot as" in s or EXIT.search(s), 30, f"{teacher_id}'s screen", target)
     return before, after
 
@@ -159,14 +167,16 @@ def test_keys_reach_the_learner_and_terminal_is_restored(tmp_path, ros_env, proc
 
 
 def test_a_first_press_right_after_the_first_screen_reaches_the_learner(tmp_path, ros_env, processes, tmux):
-    """The teacher joins only once the learner hears it: a key pressed as soon as it shows a move is not lost."""
+    """The teacher joins only once the learner hears it: a key pressed as soon as it shows a move is not lost.
+    What the learner got is read from its merged F: the test's own observer is no party to the teacher's
+    wait, and may match alice's Feedback publisher after that press."""
     config = write_config(tmp_path)
     with observing(ros_env) as log:
         start_session(processes, config, log)
         start_teacher(tmux, tmp_path, "alice")
         wait_screen(tmux, lambda s: shown_move(s) and "teaching now: you" in s, 30, "alice joined")
         tmux.type_literally("+")
-        wait_for(lambda: [f for f in log.feedback if f["teacher_id"] == "alice"], 10, message="the first press")
+        wait_screen(tmux, lambda s: "your feedback: 1 positive" in s, 10, "the first press sent")
         tmux.type("q")
         merged = wait_for(lambda: next((s for s in log.statuses if "alice" in s["merged_teacher_ids"]), None),
                           10, message="the merge of alice's tables")
@@ -410,7 +420,7 @@ def test_a_duplicate_or_empty_id_is_refused(tmp_path, ros_env, processes, tmux):
     window = "0"
     try:
         for command in (f"{ROOT / '.venv/bin/mtaps'} teach --id ''", str(EXE_DIR / "human_teacher")):
-            tmux.type(f"clear; {command}; echo EXIT=$?", "Enter", target=window)
+            run_in_blank_pane(tmux, f"{command}; echo EXIT=$?", window)
             assert exit_code(tmux, window) == 2
             assert "the teacher id is empty" in tmux.screen(window) and "Traceback" not in tmux.screen(window)
     finally:

@@ -162,3 +162,45 @@ def test_learner_env_and_oracle_callbacks_step_as_the_runner(tmp_path, ros_in_pr
         rewards[step[1]] += step[5]
     np.testing.assert_array_equal(rewards, result.rewards[trial])
     np.testing.assert_array_equal([learner.rewards[episode] for episode in range(EPISODES)], result.rewards[trial])
+
+
+@pytest.mark.parametrize("departure", [TeacherEvent.LEAVE, "lost"])
+def test_a_departure_between_a_feedback_and_its_transition_keeps_that_feedback(tmp_path, ros_in_process, departure):
+    """A person presses a key on the move just shown, then q (or dies), and the learner gets both before it
+    learned that move: the press, held for the awaited step, is in the teacher's F when its tables are merged."""
+    path = tmp_path / "session.yaml"
+    session_config(path, "dm_taps", {"id": "alice", "model": "perfect"}, 0)
+    settings = yaml.safe_load(path.read_text())
+    settings["learner_node"]["ros__parameters"].update(update_f="identity", f_init="fresh")
+    path.write_text(yaml.safe_dump(settings, sort_keys=False))
+    ros_in_process(["--ros-args", "--params-file", str(path), "-p", "env_node:authentication:=false",
+                    "-p", "learner_node:authentication:=false"])
+    env, learner = EnvNode(str(path)), LearnerNode(str(path))
+    try:
+        arrive = convert.teacher_event("alice", TeacherEvent.ARRIVE, 0, learner.now(), description="human")
+        env.on_teacher_event(arrive)
+        learner.on_teacher_event(arrive)
+        learner.on_env_info(env_info(env))
+        learner.on_env_state(env_state(env))
+        wait_for(lambda: learner.on_poll() or learner.turn is not None, 5.0, message="the learner's first Action")
+        turn = learner.turn
+        env.on_action(Action(episode=turn.episode, step=turn.step, state=turn.state, action=turn.action,
+                             present_teachers=["alice"]))
+        press = Feedback(teacher_id="alice", episode=turn.episode, step=turn.step, state=turn.state,
+                         action=turn.action, value=Feedback.POSITIVE)
+        env.on_feedback(press)
+        learner.on_feedback(press)
+        if departure == "lost":
+            learner.declare_lost("alice")
+        else:
+            learner.on_teacher_event(convert.teacher_event("alice", departure, turn.episode, learner.now()))
+        assert learner.learner.merged_ids == ["alice"]
+        learner.on_transition(env.last)
+        assert learner.turn is not None and learner.turn.id == (0, 1), "the step was learned and the next taken"
+        expected = np.zeros_like(learner.learner.f_global)
+        expected[0, turn.state, turn.action] = 1
+        np.testing.assert_array_equal(learner.learner.f_global, expected)
+        assert learner.applied["alice"]["positive"] == 1
+    finally:
+        for node in (learner, env):
+            node.destroy_node()

@@ -76,6 +76,7 @@ class Turn:
     sent_at: float
     transition: object = None                    # the Transition, once it came
     held: dict = field(default_factory=dict)     # teacher id -> Feedback on this step
+    applied: set = field(default_factory=set)    # ids whose held Feedback is in F already (they left)
     tries: int = 0                               # re-requests since the Transition came
     asked_again: bool = False                    # the Action was published more than once
 
@@ -291,10 +292,20 @@ class LearnerNode(Node):
         if self.phase == RUNNING:
             if msg.kind == TeacherEvent.LEAVE:
                 self.intake.drain()         # the feedback the teacher sent before its LEAVE comes first
+                self.apply_held(msg.teacher_id)
             before = self.event_footprint()
             self.apply_event(msg)
             if self.event_footprint() != before:    # it took effect now, not at a later episode's start
                 self.after_events()
+
+    def apply_held(self, teacher_id):
+        """A departing teacher's Feedback on the awaited step goes into its F now, before the merge, not when
+        the step's Transition comes: a person's last press before q is part of what it taught. F and Q are
+        separate tables, so the tables are those of applying it with the step."""
+        held = self.turn.held.get(teacher_id) if self.turn is not None else None
+        if held is not None and teacher_id not in self.turn.applied:
+            self.apply_feedback(held)
+            self.turn.applied.add(teacher_id)
 
     def arrivals(self):
         """Teachers arrived and not gone (or, before the start, ARRIVEs buffered)."""
@@ -373,6 +384,7 @@ class LearnerNode(Node):
         if self.phase != RUNNING or teacher is None or teacher.left or teacher_id not in self.learner.teachers:
             return
         self.intake.drain()                     # what it sent before it died is learned before the merge
+        self.apply_held(teacher_id)
         teacher.left = teacher.lost = True
         if not teacher.heard:                   # never heard: a while longer to be heard, then let go
             self.after(UNHEARD_WATCH_S, lambda: teacher.heard or not teacher.lost or self.unwatch(teacher_id))
@@ -568,8 +580,9 @@ class LearnerNode(Node):
         self.learn(turn, msg)
 
     def learn(self, turn, msg):
-        for feedback in turn.held.values():
-            self.apply_feedback(feedback)
+        for teacher_id, feedback in turn.held.items():
+            if teacher_id not in turn.applied:
+                self.apply_feedback(feedback)
         self.learner.learn([msg.state], [msg.action], [msg.reward], [msg.next_state], [msg.done])
         self.remember(turn.id, (turn.state, turn.action, {t: m.value for t, m in turn.held.items()}, turn.asked_again))
         self.rewards[msg.episode] = self.rewards.get(msg.episode, 0.0) + msg.reward
