@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mtaps_ros.core.gridworld import BatchedGrid, MapError, map_contradiction
 from mtaps_ros.monitor import watch_paced
 from mtaps_ros.protocol import FEEDBACK_NAMES
 from mtaps_ros.nodes.runtime import StopRequest, shown
@@ -99,6 +100,8 @@ class SessionLog:
     last_status_stamp: float = None
     teachers: set = field(default_factory=set)      # the ids whose feedback the log keeps: the session's own
     ignored_feedback: int = 0                       # and those that ARRIVEd; the rest is only counted
+    world: tuple = None                             # (BatchedGrid, max_moves): Transitions the map contradicts
+    contradicted_transitions: int = 0               # (a rogue's) are counted, not believed; None: all believed
 
     def keeps_feedback_of(self, teacher_id):
         return teacher_id in self.teachers
@@ -107,6 +110,11 @@ class SessionLog:
         self.ignored_feedback += 1
 
     def add_transition(self, row, stamp):
+        if self.world is not None and map_contradiction(
+                self.world[0], row["step"], self.world[1], row["state"], row["action"], row["next_state"],
+                row["reward"], row["done"], row["truncated"]):
+            self.contradicted_transitions += 1
+            return
         if any({k: t[k] for k in row} == row for t in self.transitions[-2:]):
             return              # the env's answer to a re-requested Action: the same Transition again
         self.transitions.append(dict(row, stamp=stamp))
@@ -179,6 +187,8 @@ class SessionLog:
                          f"{counts['abstain']:7d}  {counts['undone']:6d}")
         if self.ignored_feedback:
             lines.append(f"  ({self.ignored_feedback} feedback messages from ids that never arrived: not counted)")
+        if self.contradicted_transitions:
+            lines.append(f"  ({self.contradicted_transitions} Transitions that the map contradicts: not counted)")
         if self.status and self.status["merged_teacher_ids"]:
             weights = ", ".join(f"{shown_id(t)} {w:+.3f}" for t, w in zip(self.status["merged_teacher_ids"],
                                                                 self.status["merged_weights"]))
@@ -188,7 +198,8 @@ class SessionLog:
     def to_json(self):
         return {"episodes": self.episodes, "rewards": self.rewards(), "transitions": self.transitions,
                 "feedback": self.feedback, "events": self.events, "statuses": self.statuses,
-                "feedback_counts": self.feedback_counts(), "ignored_feedback": self.ignored_feedback}
+                "feedback_counts": self.feedback_counts(), "ignored_feedback": self.ignored_feedback,
+                "contradicted_transitions": self.contradicted_transitions}
 
 
 class Children:
@@ -429,7 +440,8 @@ def run(args):
     from mtaps_ros.core.config import ConfigError, load_config
     try:
         config = load_config(args.config)
-    except ConfigError as error:
+        world = (BatchedGrid(config.load_grid()), config.shared.max_moves)
+    except (ConfigError, MapError) as error:
         print(f"mtaps session: {shown(error)}", file=sys.stderr)
         return 2
     try:
@@ -437,7 +449,8 @@ def run(args):
     except SessionAuthError as error:
         print(f"mtaps session: {shown(error)}", file=sys.stderr)
         return 2
-    log = SessionLog(config.episodes, teachers=set(config.session_teachers))
+    log = SessionLog(config.episodes, teachers=set(config.session_teachers),
+                     world=world)
     log_dir = args.logs or tempfile.mkdtemp(prefix="mtaps-session-")
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     children = Children(log_dir)

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from mtaps_ros.core.config import config_dir
-from mtaps_ros.core.gridworld import MapError, load_map, parse_map, q_difference, true_q
+from mtaps_ros.core.gridworld import (BatchedGrid, MapError, env_step, load_map, map_contradiction, parse_map,
+                                     q_difference, true_q)
 
 
 @pytest.mark.parametrize("grid, message", [
@@ -134,3 +135,17 @@ def test_env_d_is_a_detour_the_straight_way_to_either_goal_ends_in_a_hole():
         for _ in range(moves):
             state = int(grid.next_state[state, action])
         assert state in grid.states_of("H")
+
+
+def test_map_contradiction_names_the_first_field_the_map_contradicts():
+    grid = load_map(config_dir() / "maps" / "env_a.yaml")
+    env, state, action = BatchedGrid(grid), grid.start, 1
+    moved = env_step(env, np.array([state]), np.array([action]), 0, 40)
+    reported = dict(next_state=int(moved.next_cells[0]), reward=float(moved.rewards[0]), done=bool(moved.done[0]),
+                    truncated=bool(moved.truncated[0]))
+    assert map_contradiction(env, 0, 40, state, action, **reported) is None
+    assert map_contradiction(env, 39, 40, state, action, **reported) == ("truncated", False, True)
+    assert map_contradiction(env, 0, 40, state, action, **dict(reported, reward=float("nan")))[0] == "reward"
+    assert map_contradiction(env, 0, 40, state, action, **dict(reported, next_state=10**6))[:2] == ("next_state", 10**6)
+    assert map_contradiction(env, 0, 40, 2**32 - 1, action, **reported)[:2] == ("state", 2**32 - 1)
+    assert map_contradiction(env, 0, 40, state, 255, **reported)[:2] == ("action", 255)

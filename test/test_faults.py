@@ -37,15 +37,18 @@ def rogue_sent(processes, rogue):
     return json.loads(rogue.log_path.read_text().strip().splitlines()[-1])["messages"]
 
 
+def on_the_map(row, grid):
+    """The row is what the map gives for its state and action (done; truncation is the learner's check)."""
+    s, a, ns = row["state"], row["action"], row["next_state"]
+    return (max(s, ns) < grid.num_states and a < grid.num_actions and ns == grid.next_state[s, a]
+            and row["done"] == bool(grid.terminal[ns]) and row["reward"] == grid.reward[s, a])
+
+
 def genuine_steps(log, grid):
     """The env's Transitions (what the map gives), once per step: a rogue's and a re-request's repeats left out."""
     steps = {}
     for row in log["transitions"]:
-        s, a, ns = row["state"], row["action"], row["next_state"]
-        if max(s, ns) >= grid.num_states or a >= grid.num_actions:
-            continue
-        if (ns == grid.next_state[s, a] and row["done"] == bool(grid.terminal[ns])
-                and row["reward"] == grid.reward[s, a]):
+        if on_the_map(row, grid):
             steps.setdefault((row["episode"], row["step"]), row)
     return [steps[key] for key in sorted(steps)]
 
@@ -79,6 +82,10 @@ def test_a_bad_message_for_the_current_step_is_refused_and_changes_nothing(tmp_p
     log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
     assert rogue_sent(processes, rogue) > 0
     assert log["statuses"][-1][refused] > 0
+    if refused == "rejected_transitions":       # the session's log believes none of them either
+        grid = load_config(tmp_path / "session.yaml").load_grid()
+        assert log["contradicted_transitions"] > 0
+        assert all(on_the_map(row, grid) for row in log["transitions"])
     assert_learner_equals_runner(log, tmp_path / "session.yaml")
 
 

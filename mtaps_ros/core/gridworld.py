@@ -151,6 +151,24 @@ def env_step(env: BatchedGrid, cells: np.ndarray, actions: np.ndarray, step: int
     return Step(entries, next_cells, env.reward.take(entries), done, truncated)
 
 
+def map_contradiction(env: BatchedGrid, step: int, max_moves: int, state: int, action: int, next_state: int,
+                      reward: float, done: bool, truncated: bool) -> tuple[str, object, object] | None:
+    """(field, reported, what the map gives) of the first field of a reported step (a Transition, a batch of one)
+    that env_step contradicts, or None. A state or action off the map is itself the contradiction."""
+    if not (0 <= state < env.grid.num_states):
+        return ("state", state, f"a state below {env.grid.num_states}")
+    if not (0 <= action < env.num_actions):
+        return ("action", action, f"an action below {env.num_actions}")
+    moved = env_step(env, np.array([state]), np.array([action]), step, max_moves)
+    for name, got, want in (("next_state", next_state, int(moved.next_cells[0])),
+                            ("reward", reward, float(moved.rewards[0])),
+                            ("done", done, bool(moved.done[0])),
+                            ("truncated", truncated, bool(moved.truncated[0]))):
+        if got != want:
+            return (name, got, want)
+    return None
+
+
 def parse_map(text: str, name: str = "map", source: str = "<text>", move_cost_on_terminal: bool = False) -> GridMap:
     """A GridMap from the ASCII grid `text`; MapError naming `source` for every way a grid can be wrong."""
     if not isinstance(text, str):

@@ -31,7 +31,7 @@ from mtaps_ros import protocol
 from mtaps_ros.core import params as table
 from mtaps_ros.core.auth import nonce_text
 from mtaps_ros.core.config import learner_params
-from mtaps_ros.core.gridworld import BatchedGrid, MapError, env_step, parse_map
+from mtaps_ros.core.gridworld import BatchedGrid, MapError, map_contradiction, parse_map
 from mtaps_ros.core.learner import LEARNER_STREAM, Learner
 from mtaps_ros.markers import session_markers
 from mtaps_ros.nodes import convert, qos, runtime
@@ -469,15 +469,11 @@ class LearnerNode(Node):
                                 ("state", msg.state, turn.state), ("action", msg.action, turn.action)):
             if got != want:
                 return f"{name} {got}: the learner took action {turn.action} in state {turn.state} at {turn.id}"
-        moved = env_step(self.batch_of_one, np.array([turn.state]), np.array([turn.action]), turn.step,
-                         self.info.max_moves)      # the env's own step (core.gridworld), a batch of one
-        expected = (("next_state", msg.next_state, int(moved.next_cells[0])),
-                    ("reward", msg.reward, float(moved.rewards[0])),
-                    ("done", msg.done, bool(moved.done[0])),
-                    ("truncated", msg.truncated, bool(moved.truncated[0])))
-        for name, got, want in expected:
-            if got != want:
-                return f"{name} {got} for {turn.id}: the map gives {want}"
+        contradiction = map_contradiction(self.batch_of_one, turn.step, self.info.max_moves, turn.state, turn.action,
+                                          msg.next_state, msg.reward, msg.done, msg.truncated)   # the env's own step
+        if contradiction:
+            name, got, want = contradiction
+            return f"{name} {got} for {turn.id}: the map gives {want}"
         if not all(protocol.is_teacher_id(t) for t in msg.feedback_from):
             return "feedback_from holds a string that is not a teacher id"
         return ""
