@@ -125,6 +125,7 @@ def test_the_dataclasses_carry_exactly_the_tables_parameters_and_defaults():
     from dataclasses import fields
 
     from mtaps_ros.core import params
+    from mtaps_ros.core.config import SharedParams
     from mtaps_ros.core.learner import LearnerParams
     from mtaps_ros.core.teachers import TeacherParams
 
@@ -132,3 +133,4 @@ def test_the_dataclasses_carry_exactly_the_tables_parameters_and_defaults():
     learner["gamma"] = params.group("shared")["gamma"].default
     assert {f.name: f.default for f in fields(LearnerParams)} == learner
     assert {f.name: f.default for f in fields(TeacherParams)} == params.defaults("teacher")
+    assert {f.name: f.default for f in fields(SharedParams)} == params.defaults("shared")

@@ -21,13 +21,17 @@ class ConfigError(ValueError):
     """A config file that cannot be run; the message names the file and the key."""
 
 
+_SHARED_DEFAULT = param_table.defaults("shared")     # each default written once, in the parameter table
+
+
 @dataclass(frozen=True)
 class SharedParams:
-    map: str = "env_a"
-    seed: int = 0
-    trial: int = 0
-    gamma: float = 0.9
-    max_moves: int = 40
+    """The keys every node reads (the "/**" section); core/params.py's SHARED rows."""
+    map: str = _SHARED_DEFAULT["map"]
+    seed: int = _SHARED_DEFAULT["seed"]
+    trial: int = _SHARED_DEFAULT["trial"]
+    gamma: float = _SHARED_DEFAULT["gamma"]
+    max_moves: int = _SHARED_DEFAULT["max_moves"]
 
 
 @dataclass(frozen=True)
