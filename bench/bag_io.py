@@ -34,7 +34,7 @@ from mtaps_ros import domains
 
 ROOT = Path(__file__).resolve().parent.parent
 VENV = Path(sys.prefix)
-PUBLISHER = ROOT / "test" / "bag_publisher.py"
+PUBLISHER = ROOT / "test" / "scripts" / "bag_publisher.py"
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 PARTS = ["recording", "crash", "scoring"]
 

@@ -96,7 +96,7 @@ def main():
                                       stdout=logs["learner_node"], stderr=subprocess.STDOUT))
     time.sleep(args.lead)
     flood_start = time.time()
-    rogue = subprocess.run([VENV / "bin" / "python", ROOT / "test" / "rogue.py", "flood", "--ids", "10",
+    rogue = subprocess.run([VENV / "bin" / "python", ROOT / "test" / "scripts" / "rogue.py", "flood", "--ids", "10",
                             "--rate", "100", "--full", "1", "--seconds", str(args.seconds)], env=env,
                            capture_output=True, text=True)
     flood_end = time.time()

@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tools"))
-from tmux_participant import Tmux, participant, shown_move, wait_screen  # noqa: E402
+sys.path.insert(0, str(ROOT / "test"))
+from helpers.tmux_participant import Tmux, participant, shown_move, wait_screen  # noqa: E402
 
 EXE_DIR = Path(sys.prefix) / "lib" / "mtaps_ros"
 CONFIG = """

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Teachers on another host, measured: N runs of the demo session with env and learner in one network
-namespace and both oracles in the other, over the user-space relay of test/netns.py (30 ms and 2 % loss each
+namespace and both oracles in the other, over the user-space relay of test/helpers/netns.py (30 ms and 2 % loss each
 way by default), each against the same session run locally. Per run: UDP round trip (median) and loss of
 200 echoes, whether the lockstep result equals the local run, steps whose feedback_from differs, LOST events
 with the link up (false LOSTs), the learner's re-requests and the feedback messages seen twice (answers to
@@ -19,8 +19,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "test"))
-import netns  # noqa: E402
-from two_host_sessions import (cut_and_restore, differences, duplicates, learner_log_figures,  # noqa: E402
+from helpers import netns  # noqa: E402
+from helpers.two_host_sessions import (cut_and_restore, differences, duplicates, learner_log_figures,  # noqa: E402
                                lost_events, paced_across, session_across, session_local)
 
 DEMO = ROOT / "config" / "sessions" / "demo.yaml"

@@ -1,5 +1,5 @@
 """Issue 8 items 1-2 over real DDS: only allow-listed teachers whose messages carry a valid tag and a new
-sequence number are admitted. A rogue process (test/rogue_teacher.py) sends Feedback and LEAVE under a present
+sequence number are admitted. A rogue process (test/scripts/rogue_teacher.py) sends Feedback and LEAVE under a present
 oracle's id, replays and alters its signed messages, and a made-up id sends ARRIVE and Feedback: all are refused
 and counted, and the session learns exactly what the headless runner learns. Keys never reach a log or a bag;
 `mtaps score --keys` tells the authentic messages in the bag from the rest."""
@@ -8,7 +8,7 @@ import re
 import subprocess
 
 from conftest import ROOT, VENV, wait_for
-from ros_observer import observing
+from helpers.ros_observer import observing
 from test_faults import PYTHON, assert_learner_equals_runner
 from test_human_teacher import joined, start_teacher, teach, tmux  # noqa: F401  (tmux: the fixture)
 from test_human_teacher import write_config as paced_config
@@ -16,7 +16,7 @@ from test_session import CONFIG, EPISODES, run_session
 
 from mtaps_ros.core.auth import load_keystore
 
-ROGUE = ROOT / "test" / "rogue_teacher.py"
+ROGUE = ROOT / "test" / "scripts" / "rogue_teacher.py"
 MTAPS = VENV / "bin" / "mtaps"
 ADMITTED = re.compile(r"teachers admitted: (.*)")
 # biased_right stays to the end, so that the rogue's messages under its id, which come later than the genuine

@@ -5,7 +5,7 @@ import json
 import pytest
 import yaml
 
-from headless_bags import SMOKE, mtaps
+from helpers.headless_bags import SMOKE, mtaps
 from mtaps_ros.bag.score import score_bags
 
 

@@ -1,5 +1,5 @@
 """The fault suite of issue 7 for the env and the learner: real nodes in real processes over real DDS, a
-hostile participant (test/rogue.py) where a row needs one, and what must happen now. Each test is one row of
+hostile participant (test/scripts/rogue.py) where a row needs one, and what must happen now. Each test is one row of
 the README's reliability table."""
 import json
 import os
@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 from conftest import EXE_DIR, ROOT, VENV, wait_for
-from ros_observer import observing
+from helpers.ros_observer import observing
 from test_session import CONFIG, EPISODES, RunnerLog, run_session, write_config
 
 from mtaps_ros.core.config import Condition, load_config
 from mtaps_ros.core.experiment import run_condition
 
-ROGUE = ROOT / "test" / "rogue.py"
+ROGUE = ROOT / "test" / "scripts" / "rogue.py"
 PYTHON = VENV / "bin" / "python"
 # Nodes started by hand here are not about authentication (test_auth.py is): unsigned teachers, no keystore.
 TRUSTED = ("-p", "authentication:=false")

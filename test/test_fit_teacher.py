@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from conftest import wait_for
-from headless_bags import MTAPS, mtaps, record
+from helpers.headless_bags import MTAPS, mtaps, record
 from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.bag.writer import BagWriter
 from mtaps_ros.bag.fit_teacher import fit_session

@@ -1,5 +1,5 @@
 """A teacher made of the `ros2 topic pub` lines of docs/teacher-protocol.md, run as written (through
-test/topic_pub.py, what `ros2 topic pub` does with those options): the learner admits it, does not declare it
+test/scripts/topic_pub.py, what `ros2 topic pub` does with those options): the learner admits it, does not declare it
 LOST, applies its Feedback and merges it on its LEAVE. Without the documented QoS options the same lines fail
 the way issue 11 found: the ARRIVE never matches, the alive line is declared LOST."""
 import shlex
@@ -7,11 +7,11 @@ import shlex
 import yaml
 
 from conftest import ROOT, VENV, wait_for
-from ros_observer import observing
+from helpers.ros_observer import observing
 
 DOC = ROOT / "docs" / "teacher-protocol.md"
 README = ROOT / "README.md"
-TOPIC_PUB = ROOT / "test" / "topic_pub.py"
+TOPIC_PUB = ROOT / "test" / "scripts" / "topic_pub.py"
 TEACHER = "me"
 # A learner declares a teacher whose heartbeat it never matched LOST this long after its ARRIVE
 # (learner_node.LIVELINESS_MATCH_TIMEOUT_S); a status stamped later than that, with the teacher present, shows

@@ -6,7 +6,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from headless_bags import SMOKE, mtaps, recorded  # noqa: F401  (recorded: the module fixture)
+from helpers.headless_bags import SMOKE, mtaps, recorded  # noqa: F401  (recorded: the module fixture)
 from mtaps_ros.bag.headless import trial_bag_path
 from mtaps_ros.bag.qos import TOPICS
 from mtaps_ros.bag.qos import load_profiles

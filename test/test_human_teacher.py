@@ -6,17 +6,14 @@ import os
 import re
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from conftest import EXE_DIR, ROOT, wait_for
-from ros_observer import observing
-
-sys.path.insert(0, str(ROOT / "tools"))
-from tmux_participant import Tmux, participant, shown_move, wait_screen  # noqa: E402
+from helpers.ros_observer import observing
+from helpers.tmux_participant import Tmux, participant, shown_move, wait_screen
 
 CONFIG = """
 /**:

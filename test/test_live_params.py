@@ -1,4 +1,4 @@
-"""`ros2 param` against running nodes, through the same parameter services it calls (test/param_client.py):
+"""`ros2 param` against running nodes, through the same parameter services it calls (test/scripts/param_client.py):
 a start-only parameter is refused with a reason, a live one is checked like a config value, takes effect from
 the next step, and is recorded in the session's bag on /mtaps/parameter_changes."""
 import json
@@ -10,9 +10,9 @@ from conftest import EXE_DIR, ROOT, VENV, wait_for
 from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.core.experiment import LEARNER_STREAM
 from mtaps_ros.nodes.streams import StepStream
-from ros_observer import observing
+from helpers.ros_observer import observing
 
-CLIENT = ROOT / "test" / "param_client.py"
+CLIENT = ROOT / "test" / "scripts" / "param_client.py"
 
 
 def param_calls(ros_env, *calls):

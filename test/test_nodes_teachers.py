@@ -7,7 +7,7 @@ import numpy as np
 
 from conftest import wait_for
 from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
-from ros_observer import observing
+from helpers.ros_observer import observing
 
 CONFIG = """
 /**:

@@ -14,7 +14,7 @@ from mtaps_ros.bag.play import is_learner_output, play_topics, reply_steps, sche
 from mtaps_ros.bag.reader import BagMessage, BagReader
 from mtaps_ros.bag.writer import BagWriter, TopicRecord
 
-LISTENER = Path(__file__).with_name("bag_listener.py")
+LISTENER = Path(__file__).parent / "scripts" / "bag_listener.py"
 GAP_NS = 50_000_000
 STEPS = 20
 

@@ -9,7 +9,7 @@ import pytest
 
 from conftest import wait_for
 from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
-from ros_observer import observing
+from helpers.ros_observer import observing
 
 DEMO = Path(__file__).resolve().parent.parent / "config" / "sessions" / "demo.yaml"
 TEACHER = "biased_right"

@@ -1,4 +1,4 @@
-"""The recorder as a real process over real DDS, fed by real publisher processes (test/bag_publisher.py):
+"""The recorder as a real process over real DDS, fed by real publisher processes (test/scripts/bag_publisher.py):
 it records what was published before it started (transient_local), every message after it matched, a
 teacher and a topic that appear mid-session, closes cleanly on SIGINT and SIGTERM, and the bag opens in
 rosbags with every message."""
@@ -17,7 +17,7 @@ from mtaps_ros.bag.qos import RECORDED as DESIGN_TOPICS   # the session topics a
 from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
 
-PUBLISHER = Path(__file__).with_name("bag_publisher.py")
+PUBLISHER = Path(__file__).parent / "scripts" / "bag_publisher.py"
 
 
 def sent_messages(proc):

@@ -9,7 +9,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from headless_bags import mtaps, recorded  # noqa: F401  (recorded: the module fixture)
+from helpers.headless_bags import mtaps, recorded  # noqa: F401  (recorded: the module fixture)
 from mtaps_ros.bag.reader import BagReader
 from mtaps_ros.bag.score import score_bags
 from mtaps_ros.bag.session import BagError

@@ -1,6 +1,6 @@
 """The scorer's decoder (bag/decode.py) against mcap-ros2-support's own: every message of a headless bag,
 every type of the project, decodes to the same field values."""
-from headless_bags import recorded  # noqa: F401  (the module fixture)
+from helpers.headless_bags import recorded  # noqa: F401  (the module fixture)
 from mtaps_ros.bag.decode import FastDecoderFactory
 from mtaps_ros.bag.qos import TOPICS
 from mtaps_ros.bag.reader import BagReader

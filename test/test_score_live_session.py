@@ -2,7 +2,7 @@
 scores exactly as its headless twin (the same config, trial and seed through the runner's --record)."""
 import yaml
 
-from headless_bags import MTAPS, ROOT, record
+from helpers.headless_bags import MTAPS, ROOT, record
 from mtaps_ros.bag.score import score_bags
 
 DEMO = ROOT / "config" / "sessions" / "demo.yaml"

@@ -11,7 +11,7 @@ import pytest
 
 from conftest import VENV, wait_for
 from mtaps_ros.bag.reader import BagReader
-from ros_observer import observing
+from helpers.ros_observer import observing
 from test_session_signals import processes_naming
 
 CONFIG = """

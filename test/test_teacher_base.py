@@ -3,7 +3,7 @@ every teacher ends on the env's FINISHED: it logs "session over", sends LEAVE an
 import subprocess
 
 from conftest import ROOT, VENV, wait_for
-from ros_observer import observing
+from helpers.ros_observer import observing
 
 FINISHED_PUBLISHER = """
 import mtaps_ros.nodes, rclpy, time
@@ -20,7 +20,7 @@ while rclpy.ok():
 
 def test_a_one_method_teacher_teaches(ros_env, processes):
     processes.node("env_node", "--ros-args", "-p", "episodes:=100000", "-p", "authentication:=false")
-    processes.start(VENV / "bin" / "python", ROOT / "test" / "cheering_teacher.py", "--ros-args", "-r",
+    processes.start(VENV / "bin" / "python", ROOT / "test" / "scripts" / "cheering_teacher.py", "--ros-args", "-r",
                     "__node:=cheering", name="cheering")
     with observing(ros_env) as seen:
         processes.node("learner_node", "--ros-args", "-p", "authentication:=false", "-p", "wait_for_teachers:=[cheering]",

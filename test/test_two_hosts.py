@@ -1,14 +1,15 @@
 """Teachers on another host: two network namespaces joined by a user-space relay with delay and loss
-(test/netns.py). env, learner and the session's observer on host A, the oracles on host B."""
+(test/helpers/netns.py). env, learner and the session's observer on host A, the oracles on host B."""
 import statistics
 import subprocess
 import sys
 
 import pytest
 
-import netns
+from helpers import netns
 from mtaps_ros.nodes.qos import LIVELINESS_LEASE_S
-from two_host_sessions import cut_and_restore, differences, lost_events, paced_across, session_across, session_local
+from helpers.two_host_sessions import (cut_and_restore, differences, lost_events, paced_across, session_across,
+                                      session_local)
 
 DEMO = netns.Path(__file__).resolve().parent.parent / "config" / "sessions" / "demo.yaml"
 UNAVAILABLE = netns.namespaces_unavailable()

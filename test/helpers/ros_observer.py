@@ -14,8 +14,6 @@ import sys
 import time
 from pathlib import Path
 
-from conftest import VENV
-
 WRITE_PERIOD_S = 0.05
 
 
@@ -62,7 +60,7 @@ class ObservedLog:
 @contextlib.contextmanager
 def observing(ros_env, tmp_dir=None):
     out = Path(tmp_dir or ros_env["ROS_LOG_DIR"]) / "observed.jsonl"
-    child = subprocess.Popen([VENV / "bin" / "python", __file__, out], env=ros_env, stdin=subprocess.DEVNULL,
+    child = subprocess.Popen([sys.executable, __file__, out], env=ros_env, stdin=subprocess.DEVNULL,
                              start_new_session=True)
     try:
         deadline = time.monotonic() + 30

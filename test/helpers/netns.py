@@ -17,8 +17,8 @@ from pathlib import Path
 
 PREFIX = "mtapsnet"
 ADDRESSES = {"a": "10.231.0.1", "b": "10.231.0.2"}
-RELAY = Path(__file__).resolve().parent / "netns_relay.py"
-UDP_PING = Path(__file__).resolve().parent / "udp_ping.py"
+RELAY = Path(__file__).resolve().parent.parent / "scripts" / "netns_relay.py"
+UDP_PING = Path(__file__).resolve().parent.parent / "scripts" / "udp_ping.py"
 NAME = re.compile(rf"{PREFIX}(\d+)([ab])")
 # Fast DDS would carry traffic between the namespaces over shared memory (/dev/shm is one for both), past
 # the link: UDP only, so everything between the hosts crosses the relay.

@@ -10,7 +10,7 @@ from mtaps_ros.bag.headless import HeadlessRecorder
 from mtaps_ros.core.config import load_config
 from mtaps_ros.core.experiment import run_condition
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "config" / "experiments" / "smoke.yaml"
 MTAPS = Path(sys.prefix) / "bin" / "mtaps"
 

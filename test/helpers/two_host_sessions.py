@@ -12,11 +12,12 @@ from pathlib import Path
 
 import yaml
 
-from netns import DDS_ENV
-from ros_observer import ObservedLog
+from helpers.netns import DDS_ENV
+from helpers.ros_observer import ObservedLog
 
 HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
+ROOT = HERE.parent.parent
+SCRIPTS = HERE.parent / "scripts"
 MTAPS = Path(sys.prefix) / "bin" / "mtaps"
 RESULT_FIELDS = ("episode", "step", "state", "action", "reward", "next_state", "done", "truncated", "feedback_from")
 
@@ -30,7 +31,7 @@ def session_across(hosts, env, config, out_dir, timeout=150):
     """Runs `mtaps session CONFIG` split over the hosts; (exit code, the session's JSON or None, seconds)."""
     out = Path(out_dir) / "across.json"
     started = time.monotonic()
-    done = subprocess.run(hosts.argv("a", sys.executable, HERE / "netns_session.py", hosts.names["b"], config,
+    done = subprocess.run(hosts.argv("a", sys.executable, SCRIPTS / "netns_session.py", hosts.names["b"], config,
                                      "--json", out, "--logs", Path(out_dir) / "across-logs",
                                      "--timeout", timeout - 30),
                           env=host_env(env), capture_output=True, text=True, timeout=timeout)
@@ -163,7 +164,7 @@ def cut_and_restore(hosts, env, out_dir, cut_after_s=6.0, cut_for_s=5.0, watch_a
     Stamps and the cut are read on host A's clock (both namespaces share the machine's clock)."""
     observed = Path(out_dir) / "observed.jsonl"
     observer = observe(hosts, "a", env, observed)
-    runner = subprocess.Popen(hosts.argv("a", sys.executable, HERE / "netns_session.py", hosts.names["b"],
+    runner = subprocess.Popen(hosts.argv("a", sys.executable, SCRIPTS / "netns_session.py", hosts.names["b"],
                                          long_session_config(out_dir), "--logs", Path(out_dir) / "cut-logs"),
                               env=host_env(env), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL, start_new_session=True)
