@@ -13,7 +13,6 @@ import json
 import os
 import re
 import statistics
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -21,6 +20,8 @@ from dataclasses import replace as dataclass_replace
 from pathlib import Path
 
 import yaml
+
+from mtaps_ros.processes import start as start_process, stop as stop_process
 
 BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
@@ -173,17 +174,14 @@ class Processes:
         self.env, self.log_dir, self.procs, self.profile = env, Path(log_dir), {}, set(profile)
 
     def start(self, name, argv):
-        log = open(self.log_dir / f"{name}.log", "w")
         if name in self.profile:
             script = argv[1:] if argv[0] == sys.executable else argv
             argv = [sys.executable, "-c", PROFILED, self.log_dir / f"{name}.prof", *script]
-        self.procs[name] = subprocess.Popen([str(a) for a in argv], env=self.env, stdin=subprocess.DEVNULL,
-                                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = start_process(argv, self.log_dir / f"{name}.log", env=self.env)
         return self.procs[name]
 
     def stop(self, name):
-        from mtaps_ros import processes
-        return processes.stop(self.procs[name], timeout=STOP_TIMEOUT_S)
+        return stop_process(self.procs[name], timeout=STOP_TIMEOUT_S)
 
     def stop_all(self, first=()):
         for name in [*first, *[n for n in reversed(self.procs) if n not in first]]:

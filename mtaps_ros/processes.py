@@ -1,8 +1,18 @@
-"""Ending a child process by its pid, as the tests, the benchmarks and `mtaps session` stop what they start:
-a signal first (SIGINT lets a node leave, merge and save), SIGKILL if it is still there after a timeout."""
+"""Starting and ending child processes, as the tests, the benchmarks and `mtaps session` handle what they start:
+each in a session of its own with its output in a log file, and ended by its pid: a signal first (SIGINT lets
+a node leave, merge and save), SIGKILL if it is still there after a timeout."""
 import os
 import signal
 import subprocess
+from pathlib import Path
+
+
+def start(argv, log_path: Path, mode: str = "w", stdin=subprocess.DEVNULL, **popen) -> subprocess.Popen:
+    """`argv` as a child in a new session (a terminal's Ctrl-C reaches only its parent, which stops it by pid),
+    stdout and stderr into `log_path` (opened with `mode`: "a" keeps a restarted process's earlier log)."""
+    with open(log_path, mode) as log:
+        return subprocess.Popen([str(arg) for arg in argv], stdin=stdin, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True, **popen)
 
 
 def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0) -> int | None:

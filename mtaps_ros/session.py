@@ -10,13 +10,13 @@ With --record DIR the recorder node writes the session's bag to DIR. Teacher mes
 import json
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mtaps_ros import processes
 from mtaps_ros.monitor import watch_paced
 from mtaps_ros.protocol import FEEDBACK_NAMES
 from mtaps_ros.nodes.runtime import StopRequest, shown
@@ -201,11 +201,9 @@ class Children:
         self.reported = set()       # processes whose end was already handed out by ended()
 
     def start(self, name, argv):
-        log = open(self.log_dir / f"{name}.log", "a")
         self.commands[name] = argv
         self.reported.discard(name)
-        self.procs[name] = subprocess.Popen([str(a) for a in argv], stdin=subprocess.DEVNULL, stdout=log,
-                                            stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = processes.start(argv, self.log_dir / f"{name}.log", mode="a")
 
     def running(self, name):
         return name in self.procs and self.procs[name].poll() is None
@@ -228,14 +226,7 @@ class Children:
 
     def stop_all(self):
         for name in stop_order(list(self.procs)):
-            proc = self.procs[name]
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(STOP_TIMEOUT_S)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            processes.stop(self.procs[name], signal.SIGINT, STOP_TIMEOUT_S)
 
     def tail(self, name, lines=15):
         return "\n".join((self.log_dir / f"{name}.log").read_text(errors="replace").splitlines()[-lines:])

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from mtaps_ros import domains
-from mtaps_ros.processes import stop as stop_process
+from mtaps_ros.processes import start as start_process, stop as stop_process
 from mtaps_ros.wheels import child_environment
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -41,11 +41,18 @@ class Processes:
 
     def start(self, *cmd, name=None, stdin=subprocess.DEVNULL, **kwargs):
         name = name or Path(str(cmd[0])).name
-        log = open(self.log_dir / f"{name}-{len(self.children)}.log", "w")
-        proc = subprocess.Popen([str(c) for c in cmd], env=kwargs.pop("env", self.env), stdin=stdin,
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True, **kwargs)
-        proc.log_path = Path(log.name)
+        log_path = self.log_dir / f"{name}-{len(self.children)}.log"
+        proc = start_process(cmd, log_path, stdin=stdin, env=kwargs.pop("env", self.env), **kwargs)
+        proc.log_path = log_path
         self.children.append(proc)
+        return proc
+
+    def start_ready(self, *cmd, name=None, timeout=60.0, **kwargs):
+        """Start a process that prints `ready` once its endpoints exist, and wait for that: started under
+        load, such a process (a rogue) could take longer to come up than the session it acts on takes to run,
+        and then it did nothing."""
+        proc = self.start(*cmd, name=name, **kwargs)
+        wait_for(lambda: "ready" in proc.log_path.read_text().split(), timeout, message=f"{name or cmd[0]} ready")
         return proc
 
     def node(self, exe, *args, **kwargs):

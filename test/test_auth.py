@@ -32,14 +32,6 @@ def write_config(tmp_path, extra_shared=""):
     return path
 
 
-def start_rogue(processes, *args):
-    """The rogue, once its endpoints exist: started under load, it could take longer to come up than the
-    session takes to run, and then it had sent nothing."""
-    rogue = processes.start(PYTHON, ROGUE, *args, name="rogue_teacher")
-    wait_for(lambda: "ready" in rogue.log_path.read_text().split(), 60, message="the rogue")
-    return rogue
-
-
 def rogue_sent(processes, rogue):
     processes.stop(rogue)
     return json.loads(rogue.log_path.read_text().strip().splitlines()[-1])
@@ -57,8 +49,8 @@ def refused_count(line, verdict, teacher_id):
 
 def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_change_nothing(
         tmp_path, ros_env, processes):
-    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40",
-                        "--fake-env-info", "env_a")
+    rogue = processes.start_ready(PYTHON, ROGUE, "--teacher", "biased_right", "--intruder", "intruder",
+                                  "--leave-after", "40", "--fake-env-info", "env_a", name="rogue_teacher")
     logs, keystore, bag = tmp_path / "logs", tmp_path / "keys", tmp_path / "bag"
     config = write_config(tmp_path)
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs, "--keystore", keystore,
@@ -126,7 +118,8 @@ def test_with_authentication_off_the_allow_list_still_holds_and_the_summary_says
     """The same rogue on a 'trusted network': its LEAVE under biased_right is taken (what the tags stop), the
     made-up id is still refused by the allow-list, and the summary says authentication was off."""
     config = write_config(tmp_path, ", authentication: false")
-    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40")
+    rogue = processes.start_ready(PYTHON, ROGUE, "--teacher", "biased_right", "--intruder", "intruder",
+                                  "--leave-after", "40", name="rogue_teacher")
     logs = tmp_path / "logs"
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs)
     assert rogue_sent(processes, rogue)["forged LEAVE"] == 2

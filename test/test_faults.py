@@ -24,14 +24,6 @@ PYTHON = VENV / "bin" / "python"
 TRUSTED = ("-p", "authentication:=false")
 
 
-def start_rogue(processes, *args):
-    """The rogue, once its endpoints exist: started under load, it could take longer to come up than a short
-    session takes to run, and then it sent nothing."""
-    rogue = processes.start(PYTHON, ROGUE, *args, name="rogue")
-    wait_for(lambda: "ready" in rogue.log_path.read_text().split(), 60, message="the rogue")
-    return rogue
-
-
 def rogue_sent(processes, rogue):
     processes.stop(rogue)
     return json.loads(rogue.log_path.read_text().strip().splitlines()[-1])["messages"]
@@ -75,7 +67,7 @@ def assert_learner_equals_runner(log, config_path):
 ], ids=["next_state_1000000", "done", "feedback_1e9_or_past"])
 def test_a_bad_message_for_the_current_step_is_refused_and_changes_nothing(tmp_path, ros_env, processes,
                                                                            rogue_args, refused):
-    rogue = start_rogue(processes, *rogue_args)
+    rogue = processes.start_ready(PYTHON, ROGUE, *rogue_args, name="rogue")
     log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
     assert rogue_sent(processes, rogue) > 0
     assert log["statuses"][-1][refused] > 0
@@ -84,7 +76,7 @@ def test_a_bad_message_for_the_current_step_is_refused_and_changes_nothing(tmp_p
 
 def test_fuzzed_transitions_and_feedback_at_the_live_learner_change_nothing(tmp_path, ros_env, processes):
     """Random values in every field of a Transition and a Feedback for each step the learner takes."""
-    rogue = start_rogue(processes, "fuzz", "--teacher", "biased_right")
+    rogue = processes.start_ready(PYTHON, ROGUE, "fuzz", "--teacher", "biased_right", name="rogue")
     logs = tmp_path / "logs"
     log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json", "--logs", logs)
     # the session's 40 steps can run before the rogue's subscription is matched (it was at step 20 in one idle
@@ -124,7 +116,7 @@ def test_a_stray_action_for_the_current_step_hangs_nobody(tmp_path, ros_env, pro
     with observing(ros_env) as log:
         # the rogue first, acting from the 21st step on: started after the nodes on a loaded machine, it came
         # up after the session's end
-        rogue = start_rogue(processes, "action", "--limit", "100", "--skip", "20")
+        rogue = processes.start_ready(PYTHON, ROGUE, "action", "--limit", "100", "--skip", "20", name="rogue")
         env, _, learner = start_by_hand(processes, config, "-p", "wait_for_subscribers:=1")
         assert learner.wait(120) == 0 and env.wait(30) == 0       # the session ended: nobody waited forever
     assert rogue_sent(processes, rogue) == 100
@@ -176,7 +168,7 @@ def test_a_burst_of_1000_arrivals_loses_none_and_respects_the_cap(tmp_path, ros_
     with observing(ros_env) as log:
         start_by_hand(processes, config, "-p", "wait_for_subscribers:=1")
         wait_for(lambda: len(log.transitions) > 20, 60, message="steps")
-        rogue = start_rogue(processes, "arrive", "--count", "1000")
+        rogue = processes.start_ready(PYTHON, ROGUE, "arrive", "--count", "1000", name="rogue")
         assert rogue.wait(120) == 0
 
         def accounted():
@@ -371,7 +363,8 @@ def test_a_feedback_flood_from_rogue_ids_loses_no_real_feedback_and_loses_no_tea
     """The step rate under the flood is a benchmark (bench/flood.py); here: nothing real is lost."""
     config = config_file(tmp_path, FLOODED.replace("{tables}", ""))
     env, teachers, learner = start_by_hand(processes, config, teachers=["biased_right", "biased_left"])
-    rogue = start_rogue(processes, "flood", "--ids", "10", "--rate", "100", "--full", "1", "--seconds", "8")
+    rogue = processes.start_ready(PYTHON, ROGUE, "flood", "--ids", "10", "--rate", "100", "--full", "1",
+                                  "--seconds", "8", name="rogue")
     assert learner.wait(180) == 0 and env.wait(30) == 0
     assert all(teacher.wait(30) == 0 for teacher in teachers.values())
     assert rogue.wait(30) == 0 and json.loads(rogue.log_path.read_text().splitlines()[-1])["messages"] > 1000
