@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from mtaps_ros.nodes import qos  # noqa: E402  (the nodes' QoS table and DDS set-up, before rclpy starts)
+from mtaps_ros.nodes import dds_profile, qos  # noqa: E402  (the nodes' QoS table and DDS profile)
 from mtaps_ros.nodes.intake import QUEUE_DEPTH  # noqa: E402
 
 import rclpy  # noqa: E402
@@ -175,6 +175,7 @@ def main(argv=None):
     stop = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
+    dds_profile.apply()         # the nodes' discovery and heartbeat settings: the same graph but for the nodes
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     if args.role == "env":
         node = BareEnv(args.episode_length)

@@ -44,10 +44,11 @@ def rate(stamps, start, end):
 def observe(env, out, seconds):
     """A child process that records only the Transitions' stamps and the TeacherEvents (cheap), as JSON."""
     code = f"""
-import json, time, mtaps_ros.nodes, rclpy
-from mtaps_ros.nodes import qos
+import json, time, rclpy
+from mtaps_ros.nodes import dds_profile, qos
 from mtaps_ros.nodes.runtime import StopRequest
 from mtaps_interfaces.msg import TeacherEvent, Transition
+dds_profile.apply()
 rclpy.init()
 stop = StopRequest()
 node = rclpy.create_node("flood_observer")

@@ -221,7 +221,7 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
     With `source` (a directory holding an `mtaps_ros` package, e.g. an earlier commit's) the nodes run from
     it (`python -m mtaps_ros.nodes.NODE`) instead of the installed executables, to compare two versions in
     one run."""
-    import mtaps_ros.nodes  # noqa: F401  (the nodes' DDS set-up, before rclpy makes this process's participant)
+    from mtaps_ros.nodes import dds_profile
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     Path(log_dir).mkdir(parents=True, exist_ok=True)
@@ -230,6 +230,7 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
         env["PYTHONPATH"] = str(source)
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     processes = Processes(env, log_dir, profile)
+    dds_profile.apply()
     rclpy.init(args=[])
     steps, episodes, last_step = session
     episode_length = max(1, round(steps / episodes))

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from mtaps_ros.nodes import qos  # noqa: E402  (the nodes' DDS set-up first)
+from mtaps_ros.nodes import dds_profile, qos  # noqa: E402
 
 import rclpy  # noqa: E402
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks  # noqa: E402
@@ -80,6 +80,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     domain, lock = hold_free_domain()       # a domain of its own, localhost only, as the other benches
     os.environ.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    dds_profile.apply()
     rclpy.init(args=[])
     print("CPU us per wake-up (one message), median over rounds; publish of the message included")
     print(f"{'teachers':>8} {'defaults':>9} {'quiet':>7} {'saved':>7} {'one_sub':>8}")

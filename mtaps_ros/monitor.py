@@ -176,10 +176,11 @@ def run(args):
     if not args.period > 0:
         print(f"mtaps watch: --period {args.period}: give a positive number of seconds", file=sys.stderr)
         return 2
-    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
+    from mtaps_ros.nodes import dds_profile
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_ros.nodes.runtime import StopRequest
+    dds_profile.apply()
     rclpy.init(args=[])
     stop = StopRequest()
     executor = SingleThreadedExecutor()

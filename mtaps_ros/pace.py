@@ -22,17 +22,17 @@ def run(args):
     if not args.wait > 0:
         print(f"mtaps pace: --wait {args.wait}: give a positive number of seconds", file=sys.stderr)
         return 2
-    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
     import rclpy
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_interfaces.msg import EnvState, PaceControl
     from mtaps_ros import protocol, topics
-    from mtaps_ros.nodes import qos
+    from mtaps_ros.nodes import dds_profile, qos
     from mtaps_ros.nodes.human_teacher import heard_by
 
     command = {"pause": PaceControl.PAUSE, "resume": PaceControl.RESUME, "start": PaceControl.START}[args.command]
     wanted = protocol.PAUSED if args.command == "pause" else protocol.RUNNING
+    dds_profile.apply()
     rclpy.init(args=[])
     node = rclpy.create_node("mtaps_pace")
     executor = SingleThreadedExecutor()

@@ -413,7 +413,7 @@ def spin_until(executor, observer, predicate, timeout, stop=None):
 
 
 def run(args):
-    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
+    from mtaps_ros.nodes import dds_profile
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -435,6 +435,7 @@ def run(args):
     # Our handlers, not rclpy's: rclpy's would shut the context down under the final spin below. A stopped
     # session still stops its nodes by pid; SIGINT counts also when the session was started with it ignored.
     stop = StopRequest()
+    dds_profile.apply()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     from mtaps_ros.nodes.observer import SessionObserver
     gate = auth.observer_gate(lambda line: print(f"mtaps session: {line}", file=sys.stderr, flush=True))

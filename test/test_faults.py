@@ -337,10 +337,11 @@ def test_a_late_subscriber_learns_the_current_step_and_everybody_the_end(tmp_pat
 
 
 WATCH_STATE = """
-import json, mtaps_ros.nodes, rclpy
-from mtaps_ros.nodes import qos
+import json, rclpy
+from mtaps_ros.nodes import dds_profile, qos
 from mtaps_interfaces.msg import EnvState
 import sys
+dds_profile.apply()
 rclpy.init()
 node = rclpy.create_node("watch")
 print("up", flush=True)

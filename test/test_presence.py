@@ -17,11 +17,11 @@ TEACHER = "biased_right"
 # the env and the observer are matched, as the learner would, and waits until they are acknowledged.
 SENDER = """
 import sys, time
-import mtaps_ros.nodes
 import rclpy
 from rclpy.duration import Duration
 from mtaps_interfaces.msg import TeacherEvent
-from mtaps_ros.nodes import convert, qos
+from mtaps_ros.nodes import convert, dds_profile, qos
+dds_profile.apply()
 rclpy.init()
 node = rclpy.create_node("learner_stand_in")
 events = qos.publisher(node, TeacherEvent, "teacher_events")

@@ -6,9 +6,10 @@ from conftest import ROOT, VENV, wait_for
 from helpers.ros_observer import observing
 
 FINISHED_PUBLISHER = """
-import mtaps_ros.nodes, rclpy, time
+import rclpy, time
 from mtaps_interfaces.msg import EnvState
-from mtaps_ros.nodes import qos
+from mtaps_ros.nodes import dds_profile, qos
+dds_profile.apply()
 rclpy.init()
 node = rclpy.create_node("finisher")
 topic, profile = qos.TOPICS["env_state"]

@@ -26,7 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from mtaps_ros import topics
 from mtaps_ros.core import params as table
 from mtaps_ros.credit import CreditWindow, credited_index
-from mtaps_ros.nodes import qos, runtime, terminal
+from mtaps_ros.nodes import dds_profile, qos, runtime, terminal
 from mtaps_ros.nodes.admission import MessageSigner
 from mtaps_ros.nodes.presence import Presence
 from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, PaceControl, TeacherEvent, Transition
@@ -398,6 +398,7 @@ def run_teacher(teacher_id=None, argv=None, key_file=None):
     if not sys.stdin.isatty():
         print(f"human_teacher: {terminal.NOT_A_TERMINAL}", file=sys.stderr)
         return runtime.EXIT_BAD_INPUT
+    dds_profile.apply()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = runtime.StopRequest()       # Ctrl-C still sends SIGINT in cbreak mode; SIGTERM likewise
     signal.signal(signal.SIGHUP, stop.request)      # the terminal window was closed: leave, as for q

@@ -8,7 +8,7 @@ import signal
 import time
 
 from mtaps_ros.bag.play import REPLIES
-from mtaps_ros.nodes import bag_ros, qos
+from mtaps_ros.nodes import bag_ros, dds_profile, qos
 
 # How long the last reliable messages may take to be acknowledged before the player exits.
 ACK_TIMEOUT_S = 5.0
@@ -64,6 +64,7 @@ def play(topics, scheduled, wait_s, replies=None, follow_timeout_s=10.0):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    dds_profile.apply()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = {"now": False}
     previous = {sig: signal.signal(sig, lambda *_: stop.update(now=True)) for sig in (signal.SIGINT, signal.SIGTERM)}

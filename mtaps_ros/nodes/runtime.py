@@ -11,6 +11,7 @@ from pathlib import Path
 import yaml
 
 from mtaps_ros.core import params as table
+from mtaps_ros.nodes import dds_profile
 
 EXIT_BAD_INPUT = 2
 # How much of a text from a message, a file or a command line may reach a terminal or a log: per word, per line.
@@ -245,6 +246,7 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
     source = ", ".join(params_files(argv)) or "parameters"
     # Our own handlers: rclpy's would shut the context down before close() could publish LEAVE.
     try:
+        dds_profile.apply()
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as error:       # rcl's RCLError, e.g. for a params file rcl cannot type
         print(f"{prog}: {shown(rcl_error_line(error))}", file=sys.stderr)

@@ -78,13 +78,14 @@ def observing(ros_env, tmp_dir=None):
 
 
 def main(out):
-    import mtaps_ros.nodes  # noqa: F401  (the DDS set-up of every mtaps process, before rclpy)
+    from mtaps_ros.nodes import dds_profile
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_ros.nodes.runtime import StopRequest
     from mtaps_ros.nodes.observer import SessionObserver
     from mtaps_ros.session import SessionLog
 
+    dds_profile.apply()
     rclpy.init()
     stop = StopRequest()
     log = SessionLog(episodes=10 ** 6)

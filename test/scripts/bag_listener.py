@@ -6,7 +6,7 @@ import time
 
 import rclpy
 
-from mtaps_ros.nodes import bag_ros, qos
+from mtaps_ros.nodes import bag_ros, dds_profile, qos
 
 
 def main():
@@ -14,6 +14,7 @@ def main():
     parser.add_argument("topics", nargs="+",
                         help="KEY=pkg/msg/Type: a key of mtaps_ros.nodes.qos.TOPICS and its message type")
     args = parser.parse_args()
+    dds_profile.apply()
     rclpy.init()
     node = rclpy.create_node("bag_listener")
     for spec in args.topics:

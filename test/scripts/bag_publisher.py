@@ -12,7 +12,7 @@ import rclpy
 from rclpy.node import Node
 
 from mtaps_interfaces.msg import Action, EnvInfo, Feedback, TeacherEvent
-from mtaps_ros.nodes import qos
+from mtaps_ros.nodes import dds_profile, qos
 
 
 def sent(topic, step):
@@ -73,6 +73,7 @@ def main():
     parser.add_argument("--teacher-id", default="late_teacher")
     parser.add_argument("--linger", type=float, default=1.0, help="seconds to stay up after the last message")
     args = parser.parse_args()
+    dds_profile.apply()
     rclpy.init()
     node = Node(f"bag_publisher_{args.role}")
     {"session": session, "teacher": teacher}[args.role](node, args)

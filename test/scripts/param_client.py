@@ -44,10 +44,11 @@ def run_call(node, executor, operation, node_name, name, *value):
 
 
 def main(calls):
-    import mtaps_ros.nodes  # noqa: F401  (the DDS set-up of every mtaps process, before rclpy)
+    from mtaps_ros.nodes import dds_profile
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    dds_profile.apply()
     rclpy.init()
     node = Node("param_client")
     executor = SingleThreadedExecutor()

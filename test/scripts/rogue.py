@@ -31,14 +31,14 @@ def main():
     parser.add_argument("--seconds", type=float, default=3600.0)
     args = parser.parse_args()
 
-    import mtaps_ros.nodes  # noqa: F401  (the DDS set-up of every mtaps process)
     import rclpy
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_interfaces.msg import Action, EnvState, Feedback, TeacherEvent, Transition
-    from mtaps_ros.nodes import qos
+    from mtaps_ros.nodes import dds_profile, qos
     from mtaps_ros.nodes.runtime import StopRequest
 
+    dds_profile.apply()
     rclpy.init()
     stop = StopRequest()
     node = rclpy.create_node("rogue")

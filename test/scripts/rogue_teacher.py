@@ -27,16 +27,16 @@ def main():
     parser.add_argument("--seconds", type=float, default=600.0)
     args = parser.parse_args()
 
-    import mtaps_ros.nodes  # noqa: F401  (the DDS set-up of every mtaps process)
     import numpy as np
     import rclpy
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Empty
     from mtaps_interfaces.msg import Action, EnvInfo, Feedback, TeacherEvent
-    from mtaps_ros.nodes import qos
+    from mtaps_ros.nodes import dds_profile, qos
     from mtaps_ros.nodes.runtime import StopRequest
 
+    dds_profile.apply()
     rclpy.init()
     stop = StopRequest()
     node = rclpy.create_node("rogue_teacher")

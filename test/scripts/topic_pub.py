@@ -2,7 +2,7 @@
 publishing the same message, so that a test runs the exact lines docs/teacher-protocol.md gives.
 
 What Jazzy's `ros2 topic pub` does (ros2cli, ros2topic/verb/pub.py): a node `_ros2cli_<pid>` with rclpy's own
-signal handling and the middleware's default discovery settings (so no `import mtaps_ros.nodes` here); the QoS
+signal handling and the middleware's default discovery settings (so no `dds_profile.apply()` here); the QoS
 preset `default` (reliable, volatile, keep_last 10) with each `--qos-*` option overriding one policy by its
 short key; the message filled from the YAML values, `header: auto` and `stamp: now` being the publishing time,
 renewed on every publish. With `--once` or `--times N` it first waits for `-w` matching subscriptions (1 unless
