@@ -48,6 +48,8 @@ class BatchRun:
     bootstrap_of: np.ndarray              # gamma * (1 - done) of each cell
     streams: UniformStreams
     max_moves: int
+    schedule: Schedule                    # the teachers' arrivals and departures, scheduled on the learner
+    q_star: np.ndarray                    # the true Q the Q-differences are measured against
 
 
 def teacher_schedule(config: Config, condition: Condition, episodes: int) -> Schedule:
@@ -56,17 +58,23 @@ def teacher_schedule(config: Config, condition: Condition, episodes: int) -> Sch
             for teacher_id in condition.teachers]
 
 
-def batch_run(config: Config, condition: Condition, trial_ids: tuple, seed: int) -> BatchRun:
-    """The batch of `condition` over `trial_ids`, before its first episode."""
+def batch_run(config: Config, condition: Condition, trial_ids: tuple, seed: int, episodes: int) -> BatchRun:
+    """The batch of `condition` over `trial_ids` for `episodes`, before its first episode, its teachers'
+    arrivals and departures scheduled: the one set-up of both backends (run_episode's numpy loop, and
+    core/kernel.py's compiled one)."""
     grid, gamma, max_moves = config.load_grid(), config.shared.gamma, config.shared.max_moves
     env = BatchedGrid(grid, len(trial_ids))
     models = {teacher_id: TeacherModel(config.teachers[teacher_id], grid, gamma) for teacher_id in condition.teachers}
-    return BatchRun(
+    run = BatchRun(
         trial_ids=trial_ids, grid=grid, env=env, params=condition.learner, models=models, max_moves=max_moves,
         learner=Learner(grid.num_states, grid.num_actions, condition.learner, batch=len(trial_ids)),
         positive_of={teacher_id: env.tiled(model.positive_probability) for teacher_id, model in models.items()},
         bootstrap_of=env.tiled(gamma * ~grid.terminal),
-        streams=UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2)))
+        streams=UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2)),
+        schedule=teacher_schedule(config, condition, episodes), q_star=true_q(grid, gamma))
+    for teacher_id, join, leave in run.schedule:
+        run.learner.arrive(teacher_id, join, leave)
+    return run
 
 
 def run_condition(config: Config, condition_name: str, trial_ids: Iterable[int] | None = None,
@@ -87,22 +95,17 @@ def run_condition(config: Config, condition_name: str, trial_ids: Iterable[int] 
             return compiled
         if progress is not None:
             progress.reset()
-    condition = config.conditions[condition_name]
-    run = batch_run(config, condition, trial_ids, seed)
-    schedule = teacher_schedule(config, condition, episodes)
-    for teacher_id, join, leave in schedule:
-        run.learner.arrive(teacher_id, join, leave)
-    q_star = true_q(run.grid, config.shared.gamma)
+    run = batch_run(config, config.conditions[condition_name], trial_ids, seed, episodes)
     if observer is not None:
         for trial in trial_ids:
-            observer.env_info(trial, run.grid, config.shared.gamma, q_star)
+            observer.env_info(trial, run.grid, config.shared.gamma, run.q_star)
     result = ConditionResult(condition_name, trial_ids, np.zeros((len(trial_ids), episodes)),
                              np.zeros((len(trial_ids), episodes)), np.zeros((len(trial_ids), episodes), dtype=np.int64))
-    q_history = QDifferences(result.q_diff, q_star, run.grid)
+    q_history = QDifferences(result.q_diff, run.q_star, run.grid)
     for episode in range(episodes):
         run.learner.begin_episode(episode)
         if observer is not None:
-            report_teacher_events(observer, trial_ids, schedule, run.models, episode)
+            report_teacher_events(observer, trial_ids, run.schedule, run.models, episode)
         result.rewards[:, episode], result.steps[:, episode] = run_episode(run, episode, observer)
         q_history.add(episode, run.learner.acting_q())
         if observer is not None:

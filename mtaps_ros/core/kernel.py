@@ -17,11 +17,9 @@ import numba
 import numpy as np
 
 from mtaps_ros.core.config import Config
-from mtaps_ros.core.experiment import ConditionResult, teacher_schedule
-from mtaps_ros.core.gridworld import true_q
-from mtaps_ros.core.learner import LEARNER_STREAM, Learner
-from mtaps_ros.core.rng import GOLDEN_GAMMA, MIX_1, MIX_2, TO_UNIT, UniformStreams
-from mtaps_ros.core.teachers import TeacherModel
+from mtaps_ros.core.experiment import ConditionResult, batch_run
+from mtaps_ros.core.learner import Learner
+from mtaps_ros.core.rng import GOLDEN_GAMMA, MIX_1, MIX_2, TO_UNIT
 
 PAIRWISE_BLOCK = 128    # numpy's PW_BLOCKSIZE: the longest run its pairwise sum adds without splitting
 AMBIGUITY = 1e-12       # |cumulative pi - u_pick| below which the two exps could choose differently
@@ -209,45 +207,13 @@ def run_episodes(first, count, keys, teacher_streams, feedback_p, positive, feed
     return True
 
 
-def flat(array: np.ndarray) -> np.ndarray:
-    """A 1-D view of a contiguous array (never a copy: the kernel must write into the Learner's tables)."""
-    view = array.view()
-    view.shape = (-1,)
-    return view
-
-
-def learner_tables(learner: Learner) -> dict[str, Any]:
-    """The Learner's tables as the kernel indexes them, all views of its own memory: the stacked views that
-    Learner._refresh_views() makes for its per-step calls, remade after every teacher event."""
-    slots = len(learner.teachers)
-    f_tables = len(learner._feedback_by_cell)
-    gates = learner.feedback_gates()
-    return dict(
-        acting_q=flat(learner.acting_q()),
-        f_stack=flat(learner._feedback_flat).reshape(f_tables, -1),
-        gates=np.array(gates, dtype=float).reshape(len(gates), learner.batch),
-        fallback_f=flat(learner.f_global),
-        q_stack=flat(learner._updated_q_flat).reshape(len(learner._updated_q_entry_offsets), -1),
-        counts=flat(learner._feedback_count_flat).reshape(slots, learner.batch),
-        feedback_rows=np.array([learner._slot_index[t] if learner._feedback_row_per_slot else 0
-                                for t in learner.teachers], dtype=np.int64),
-        count_rows=np.array([learner._slot_index[t] for t in learner.teachers], dtype=np.int64),
-        records=learner._records, seen_next=learner._seen_next, seen_reward=learner._seen_reward,
-        seen_bootstrap=learner._seen_bootstrap)
-
-
 def run_condition_compiled(config: Config, condition_name: str, trial_ids: Sequence[int], episodes: int, seed: int,
                            progress: Any = None) -> ConditionResult | None:
     """run_condition() without an observer, its episodes run by run_episodes(); None when a step could not
     be decided (the caller then runs the numpy path)."""
-    condition = config.conditions[condition_name]
-    grid, gamma, max_moves, params = config.load_grid(), config.shared.gamma, config.shared.max_moves, condition.learner
-    q_star, batch = true_q(grid, gamma), len(trial_ids)
-    learner = Learner(grid.num_states, grid.num_actions, params, batch=batch)
-    models = {teacher_id: TeacherModel(config.teachers[teacher_id], grid, gamma) for teacher_id in condition.teachers}
-    for teacher_id, join, leave in teacher_schedule(config, condition, episodes):
-        learner.arrive(teacher_id, join, leave)
-    streams = UniformStreams(seed, trial_ids, (LEARNER_STREAM, *condition.teachers), (max_moves, 2))
+    run = batch_run(config, config.conditions[condition_name], tuple(trial_ids), seed, episodes)
+    grid, gamma, max_moves, params = run.grid, config.shared.gamma, run.max_moves, run.params
+    learner, models, streams, batch = run.learner, run.models, run.streams, len(trial_ids)
     logit = float(np.log(params.confidence) - np.log1p(-params.confidence)) if 0 < params.confidence < 1 else 0.0
     world = dict(next_state=grid.next_state.ravel(), reward=grid.reward.ravel(),
                  bootstrap=gamma * ~grid.terminal, continues=~grid.terminal, start=grid.start,
@@ -255,7 +221,7 @@ def run_condition_compiled(config: Config, condition_name: str, trial_ids: Seque
                  tau=params.tau, confidence=params.confidence, logit=logit, learning_rate=params.learning_rate,
                  ambiguity=AMBIGUITY)
     live = ~grid.terminal
-    world.update(live_entries=np.flatnonzero(np.repeat(live, grid.num_actions)), q_star_live=q_star[live].ravel())
+    world.update(live_entries=np.flatnonzero(np.repeat(live, grid.num_actions)), q_star_live=run.q_star[live].ravel())
     rewards, q_diff = np.zeros((batch, episodes)), np.zeros((batch, episodes))
     steps = np.zeros((batch, episodes), dtype=np.int64)
     table = grid.num_states * grid.num_actions
@@ -270,7 +236,7 @@ def run_condition_compiled(config: Config, condition_name: str, trial_ids: Seque
             np.array([[models[t].feedback_probability(e) for e in range(episode, stop)] for t in present]
                      ).reshape(len(present), stop - episode),
             np.array([models[t].positive_probability.ravel() for t in present]).reshape(len(present), table),
-            **learner_tables(learner), **world, rewards=rewards, steps=steps, q_diff=q_diff)
+            **learner.flat_tables().arguments(), **world, rewards=rewards, steps=steps, q_diff=q_diff)
         if not done:
             return None
         if stop - 1 > episode:

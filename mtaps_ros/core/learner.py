@@ -109,6 +109,36 @@ class TeacherSlot:
         self.feedback_count = np.zeros(f.shape[0], dtype=np.int64)
 
 
+def _flat_view(array: np.ndarray) -> np.ndarray:
+    """A 1-D view of a contiguous array; raises rather than copy (a compiled loop writes through it)."""
+    view = array.view()
+    view.shape = (-1,)
+    return view
+
+
+@dataclass(frozen=True)
+class FlatTables:
+    """The Learner's tables as a compiled loop indexes them (core/kernel.py run_episodes): flat views of the
+    Learner's own memory, never copies, so the loop learns by writing into them. Valid until the next teacher
+    event, which remakes the stacks; made by Learner.flat_tables()."""
+    acting_q: np.ndarray        # (B*S*A,) the Q it acts with
+    f_stack: np.ndarray         # (tables, B*S*A) the feedback tables that shape the policy
+    gates: np.ndarray           # (len(feedback_gates()), B) the rows each of them shapes; no rows: all rows
+    fallback_f: np.ndarray      # (B*S*A,) F_g, for the rows no present teacher shapes
+    q_stack: np.ndarray         # (tables, B*S*A) the Q tables a transition updates
+    counts: np.ndarray          # (teachers, B) feedback counted per present teacher
+    feedback_rows: np.ndarray   # (teachers,) the f_stack row each present teacher's feedback updates
+    count_rows: np.ndarray      # (teachers,) its counts row
+    records: bool               # transitions are recorded (`weight: experienced`)
+    seen_next: np.ndarray       # (B*S*A + 1,) the cell each tried entry last led to, -1: never; a spare last
+    seen_reward: np.ndarray     # (B*S*A + 1,) its reward
+    seen_bootstrap: np.ndarray  # (B*S*A + 1,) its gamma * (1 - done)
+
+    def arguments(self) -> dict[str, Any]:
+        """The fields by name, the arrays themselves (dataclasses.asdict would copy them)."""
+        return {name: getattr(self, name) for name in self.__dataclass_fields__}
+
+
 class Learner:
     """B parallel learners on one grid; every per-step call takes arrays of B (a mask skips finished rows)."""
 
@@ -302,6 +332,22 @@ class Learner:
         for slot, row in zip(slots, stack):
             setattr(slot, table, row)
         return stack
+
+    def flat_tables(self) -> FlatTables:
+        """The tables of now as a compiled loop indexes them: the stacked views _refresh_views() made."""
+        gates = self.feedback_gates()
+        return FlatTables(
+            acting_q=_flat_view(self.acting_q()),
+            f_stack=_flat_view(self._feedback_flat).reshape(len(self._feedback_by_cell), -1),
+            gates=np.array(gates, dtype=float).reshape(len(gates), self.batch),
+            fallback_f=_flat_view(self.f_global),
+            q_stack=_flat_view(self._updated_q_flat).reshape(len(self._updated_q_entry_offsets), -1),
+            counts=_flat_view(self._feedback_count_flat).reshape(len(self.teachers), self.batch),
+            feedback_rows=np.array([self._slot_index[t] if self._feedback_row_per_slot else 0 for t in self.teachers],
+                                   dtype=np.int64),
+            count_rows=np.array([self._slot_index[t] for t in self.teachers], dtype=np.int64),
+            records=self._records, seen_next=self._seen_next, seen_reward=self._seen_reward,
+            seen_bootstrap=self._seen_bootstrap)
 
     def act(self, states: ArrayLike, uniforms: ArrayLike) -> np.ndarray:
         """Actions (B,) from the shaped policy with this step's uniforms (B, 2): (u_explore, u_pick)."""
