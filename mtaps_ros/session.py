@@ -10,13 +10,13 @@ With --record DIR the recorder node writes the session's bag to DIR. Teacher mes
 import json
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from mtaps_ros import processes
 from mtaps_ros.core.gridworld import BatchedGrid, MapError, map_contradiction
 from mtaps_ros.monitor import watch_paced
 from mtaps_ros.protocol import FEEDBACK_NAMES
@@ -212,11 +212,9 @@ class Children:
         self.reported = set()       # processes whose end was already handed out by ended()
 
     def start(self, name, argv):
-        log = open(self.log_dir / f"{name}.log", "a")
         self.commands[name] = argv
         self.reported.discard(name)
-        self.procs[name] = subprocess.Popen([str(a) for a in argv], stdin=subprocess.DEVNULL, stdout=log,
-                                            stderr=subprocess.STDOUT, start_new_session=True)
+        self.procs[name] = processes.start(argv, self.log_dir / f"{name}.log", mode="a")
 
     def running(self, name):
         return name in self.procs and self.procs[name].poll() is None
@@ -239,14 +237,7 @@ class Children:
 
     def stop_all(self):
         for name in stop_order(list(self.procs)):
-            proc = self.procs[name]
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(STOP_TIMEOUT_S)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            processes.stop(self.procs[name], signal.SIGINT, STOP_TIMEOUT_S)
 
     def tail(self, name, lines=15):
         return "\n".join((self.log_dir / f"{name}.log").read_text(errors="replace").splitlines()[-lines:])
@@ -433,7 +424,7 @@ def spin_until(executor, observer, predicate, timeout, stop=None):
 
 
 def run(args):
-    import mtaps_ros.nodes  # noqa: F401  (before rclpy: the DDS set-up of every mtaps process)
+    from mtaps_ros.nodes import dds_profile
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
@@ -457,6 +448,7 @@ def run(args):
     # Our handlers, not rclpy's: rclpy's would shut the context down under the final spin below. A stopped
     # session still stops its nodes by pid; SIGINT counts also when the session was started with it ignored.
     stop = StopRequest()
+    dds_profile.apply()
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
     from mtaps_ros.nodes.observer import SessionObserver
     gate = auth.observer_gate(lambda line: print(f"mtaps session: {line}", file=sys.stderr, flush=True))

@@ -1,5 +1,5 @@
 """Issue 8 items 1-2 over real DDS: only allow-listed teachers whose messages carry a valid tag and a new
-sequence number are admitted. A rogue process (test/rogue_teacher.py) sends Feedback and LEAVE under a present
+sequence number are admitted. A rogue process (test/scripts/rogue_teacher.py) sends Feedback and LEAVE under a present
 oracle's id, replays and alters its signed messages, and a made-up id sends ARRIVE and Feedback: all are refused
 and counted, and the session learns exactly what the headless runner learns. Keys never reach a log or a bag;
 `mtaps score --keys` tells the authentic messages in the bag from the rest."""
@@ -8,7 +8,7 @@ import re
 import subprocess
 
 from conftest import ROOT, VENV, wait_for
-from ros_observer import observing
+from helpers.ros_observer import observing
 from test_faults import PYTHON, assert_learner_equals_runner
 from test_human_teacher import joined, start_teacher, teach, tmux  # noqa: F401  (tmux: the fixture)
 from test_human_teacher import write_config as paced_config
@@ -16,7 +16,7 @@ from test_session import CONFIG, EPISODES, run_session
 
 from mtaps_ros.core.auth import load_keystore
 
-ROGUE = ROOT / "test" / "rogue_teacher.py"
+ROGUE = ROOT / "test" / "scripts" / "rogue_teacher.py"
 MTAPS = VENV / "bin" / "mtaps"
 ADMITTED = re.compile(r"teachers admitted: (.*)")
 # biased_right stays to the end, so that the rogue's messages under its id, which come later than the genuine
@@ -30,14 +30,6 @@ def write_config(tmp_path, extra_shared=""):
     path = tmp_path / "auth.yaml"
     path.write_text(AUTH_CONFIG.replace("max_moves: 40}", f"max_moves: 40{extra_shared}}}"))
     return path
-
-
-def start_rogue(processes, *args):
-    """The rogue, once its endpoints exist: started under load, it could take longer to come up than the
-    session takes to run, and then it had sent nothing."""
-    rogue = processes.start(PYTHON, ROGUE, *args, name="rogue_teacher")
-    wait_for(lambda: "ready" in rogue.log_path.read_text().split(), 60, message="the rogue")
-    return rogue
 
 
 def rogue_sent(processes, rogue):
@@ -57,8 +49,8 @@ def refused_count(line, verdict, teacher_id):
 
 def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_change_nothing(
         tmp_path, ros_env, processes):
-    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40",
-                        "--fake-env-info", "env_a")
+    rogue = processes.start_ready(PYTHON, ROGUE, "--teacher", "biased_right", "--intruder", "intruder",
+                                  "--leave-after", "40", "--fake-env-info", "env_a", name="rogue_teacher")
     logs, keystore, bag = tmp_path / "logs", tmp_path / "keys", tmp_path / "bag"
     config = write_config(tmp_path)
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs, "--keystore", keystore,
@@ -126,7 +118,8 @@ def test_with_authentication_off_the_allow_list_still_holds_and_the_summary_says
     """The same rogue on a 'trusted network': its LEAVE under biased_right is taken (what the tags stop), the
     made-up id is still refused by the allow-list, and the summary says authentication was off."""
     config = write_config(tmp_path, ", authentication: false")
-    rogue = start_rogue(processes, "--teacher", "biased_right", "--intruder", "intruder", "--leave-after", "40")
+    rogue = processes.start_ready(PYTHON, ROGUE, "--teacher", "biased_right", "--intruder", "intruder",
+                                  "--leave-after", "40", name="rogue_teacher")
     logs = tmp_path / "logs"
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs)
     assert rogue_sent(processes, rogue)["forged LEAVE"] == 2
