@@ -242,9 +242,10 @@ def run_graph(kind, config_path, teacher_ids, session, domain, log_dir, in_turn=
     executor.add_node(observer.node)
     bare_out = Path(log_dir) / "bare_learner.json"
     ros_args = ["--ros-args", "--params-file", str(config_path)]
-    # the installed nodes as a session runs them, teachers authenticated (an --before package may predate it)
+    # the nodes as a session runs them, teachers authenticated (unless an --before package predates it)
     keystore = Path(log_dir) / "keys"
-    checked, signed = ([], {t: [] for t in teacher_ids}) if source else keyed(keystore, teacher_ids)
+    predates_auth = source and not (Path(source) / "mtaps_ros" / "core" / "auth.py").exists()
+    checked, signed = ([], {t: [] for t in teacher_ids}) if predates_auth else keyed(keystore, teacher_ids)
 
     def exe(name):
         return [sys.executable, "-m", f"mtaps_ros.nodes.{name}"] if source else [EXE_DIR / name]

@@ -75,10 +75,14 @@ class EnvNode(Node):
         self.heartbeat = qos.heartbeat(self, qos.ENV_ALIVE)   # how the learner notices a kill -9
         self.action_subscription = qos.subscription(self, Action, "action", self.on_action)
         self.listening = set()        # teachers whose Feedback the env reads: every arrived one (bounded)
-        FeedbackIntake(self, self.listening.__contains__, self.on_feedback, self.on_unwanted_feedback)
+        # lockstep: Feedback wakes the env only while it has an Action to apply; the rest waits for on_action
+        self.intake = FeedbackIntake(self, self.listening.__contains__, self.on_feedback, self.on_unwanted_feedback,
+                                     wakes_when=lambda: not self.lockstep or self.pending is not None)
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
+        # lockstep: the timeout check wakes the env only while an Action waits for feedback, or after FINISHED
         self.tick = self.create_timer(TIMEOUT_CHECK_PERIOD_S if self.lockstep else 1.0 / self.p["rate"],
-                                      self.on_timeout_check if self.lockstep else self.on_tick)
+                                      self.on_timeout_check if self.lockstep else self.on_tick,
+                                      callback_group=qos.WakesWhen(self.waits_for_feedback) if self.lockstep else None)
         self.pace = Pace(self)
         self.publish_info()
         self.publish_state(self.pace.phase())
@@ -130,6 +134,8 @@ class EnvNode(Node):
         self.listen_to(msg.present_teachers)
         self.deadline = time.monotonic() + self.p["feedback_timeout"]
         if self.lockstep:
+            self.tick.reset()           # its first check TIMEOUT_CHECK_PERIOD_S from now, not at once
+            self.intake.drain()         # the answers that came before the Action (they did not wake the env)
             self.step_if_answered()
 
     def action_problem(self, msg):
@@ -182,6 +188,9 @@ class EnvNode(Node):
             self.apply_pending()
 
     # --- stepping ---------------------------------------------------------------------------------------
+    def waits_for_feedback(self):
+        return self.pending is not None or self.finished_at is not None
+
     def on_timeout_check(self):
         if self.pending is not None and time.monotonic() >= self.deadline:
             missing = sorted(set(self.pending.present_teachers) - set(self.answered()))

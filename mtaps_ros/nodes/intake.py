@@ -3,7 +3,12 @@ in one executor wake-up (a wake-up costs many times a take), and a message from 
 wait for is dropped after reading only its teacher_id from the CDR bytes, never deserialized. A flood from
 rogue ids then costs a few microseconds a message, and the genuine feedback behind it is not pushed out of
 the queue by messages nobody will use. The queue is deep (QUEUE_DEPTH) for the same reason: a node that
-is not scheduled for a while under load still finds the genuine messages there."""
+is not scheduled for a while under load still finds the genuine messages there.
+
+A node that needs the Feedback only at known moments (the lockstep learner, when the step's Transition comes;
+the lockstep env, once it has an Action to apply) gives `wakes_when`: while it is false the executor does not
+wait on the subscription, so neither a teacher's answer nor a flood wakes the node, and the owner takes what
+queued with drain() at that moment. An executor wake-up costs more than a take (bench/wakeups.py)."""
 import copy
 import struct
 
@@ -42,15 +47,17 @@ def take_all(subscription, raw=False, with_info=False):
 
 class FeedbackIntake:
     """Calls `handle(msg)` with each Feedback whose teacher id passes `wanted(id)`, in arrival order; the rest
-    go to `unwanted(teacher_id)` undecoded."""
+    go to `unwanted(teacher_id)` undecoded. With `wakes_when`, a message wakes the node only while
+    `wakes_when()` holds; otherwise it waits for the owner's drain()."""
 
-    def __init__(self, node, wanted, handle, unwanted):
+    def __init__(self, node, wanted, handle, unwanted, wakes_when=None):
         self.wanted, self.handle, self.unwanted = wanted, handle, unwanted
         topic, profile = qos.TOPICS["feedback"]
         deep = copy.copy(profile)
         deep.depth = QUEUE_DEPTH
+        group = qos.WakesWhen(wakes_when) if wakes_when else None
         self.subscription = node.create_subscription(Feedback, topic, self.on_raw, deep, raw=True,
-                                                     event_callbacks=qos.QUIET_SUBSCRIPTION)
+                                                     event_callbacks=qos.QUIET_SUBSCRIPTION, callback_group=group)
 
     def on_raw(self, raw):
         self.take(raw)

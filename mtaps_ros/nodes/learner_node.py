@@ -131,16 +131,20 @@ class LearnerNode(Node):
         self.actions = qos.publisher(self, Action, "action")
         self.status = qos.publisher(self, LearnerStatus, "status")
         self.events = qos.publisher(self, TeacherEvent, "teacher_events")
+        # The executor serves ready subscriptions in the order they were made: a step's Transition before the
+        # EnvState the env publishes after it, so the step is learned first.
+        self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
         qos.subscription(self, EnvState, "env_state", self.on_env_state)
         self.env_watch = self.create_subscription(
             Empty, qos.ENV_ALIVE, lambda msg: None, qos.ALIVE,
             event_callbacks=SubscriptionEventCallbacks(liveliness=self.on_env_liveliness, use_default_callbacks=False))
         qos.subscription(self, TeacherEvent, "teacher_events", self.on_teacher_event)
-        self.transition_subscription = qos.subscription(self, Transition, "transition", self.on_transition)
+        # Feedback does not wake a lockstep learner that awaits its step's Transition: on_transition and the poll
+        # take it (intake.drain), so a step costs one wake-up fewer and a flood of Feedback almost none.
         self.intake = FeedbackIntake(
             self, lambda teacher_id: self.learner is not None and teacher_id in self.learner.teachers,
-            self.on_admitted_feedback, self.on_unwanted_feedback)
+            self.on_admitted_feedback, self.on_unwanted_feedback, wakes_when=lambda: not self.awaits_transition())
         self.create_timer(POLL_S, self.on_poll)
         if self.p["save_period"] > 0:
             self.create_timer(self.p["save_period"], self.periodic_save)
@@ -433,7 +437,13 @@ class LearnerNode(Node):
         turn.sent_at = time.monotonic()
         self.actions.publish(msg)
 
+    def awaits_transition(self):
+        """A lockstep learner waiting for its step's Transition: the step's Feedback is only needed with it."""
+        return (self.phase == RUNNING and self.turn is not None and self.turn.transition is None
+                and self.env is not None and not self.env.step_period)
+
     def on_transition(self, msg):
+        self.intake.drain()             # the step's Feedback came first, without waking the learner
         step_id = (msg.episode, msg.step)
         if self.turn is not None and self.turn.id < step_id <= (self.turn.episode + 1, self.info.max_moves) \
                 and sum(map(len, self.early_transitions.values())) < EARLY_FEEDBACK_MAX:
@@ -623,6 +633,7 @@ class LearnerNode(Node):
 
     # --- timeouts: nobody waits forever --------------------------------------------------------------------
     def on_poll(self):
+        self.intake.drain()             # what queued while it did not wake the learner (a dead env sends no more)
         self.run_due()
         if self.phase == WAITING:
             self.start_if_ready()

@@ -1,6 +1,7 @@
 """rclpy QoS profiles of the /mtaps topics, built from the one table in mtaps_ros/topics.py, and the
 liveliness leases by which the learner notices a dead teacher or a dead env (their alive topics). The
 reliable writers' repair period (Fast DDS heartbeat) is in the profile of mtaps_ros/nodes/__init__.py."""
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
@@ -56,7 +57,7 @@ def alive_topic(teacher_id):
 def heartbeat(node, topic):
     """The publisher on an alive topic whose liveliness `node` asserts every LIVELINESS_ASSERT_PERIOD_S while
     its executor runs: what the watchers' lease follows."""
-    alive = node.create_publisher(Empty, topic, ALIVE_OFFER)
+    alive = node.create_publisher(Empty, topic, ALIVE_OFFER, event_callbacks=QUIET_PUBLISHER)
     node.create_timer(LIVELINESS_ASSERT_PERIOD_S, alive.assert_liveliness)
     alive.assert_liveliness()
     return alive
@@ -68,11 +69,25 @@ def heartbeat(node, topic):
 # table, so they cannot disagree among themselves; a foreign endpoint that does still warns on its side.
 # learner_node's heartbeat watches go without them too (with 20 teachers they were 40 waitables): a teacher
 # whose heartbeat offers no lease is never heard, and the learner declares it LOST after 3 s, saying so.
+# So do the heartbeat publishers and /mtaps/parameter_changes (runtime.LiveParameters), in every node.
 # Kept on the teacher events: a hand-made teacher whose ARRIVE offers the wrong durability learns why from
 # the learner's log ("offering incompatible QoS ... DURABILITY", docs/teacher-protocol.md).
 QUIET_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
 QUIET_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
 LOUD = {"teacher_events"}
+
+
+class WakesWhen(MutuallyExclusiveCallbackGroup):
+    """A callback group whose entities the executor waits on, and runs, only while `wakes()` holds (rclpy's
+    executors ask `can_execute` when they build each wait set and before each callback): a subscription or
+    timer that wakes its node only when it has something to do."""
+
+    def __init__(self, wakes):
+        super().__init__()
+        self.wakes = wakes
+
+    def can_execute(self, entity):
+        return self.wakes() and super().can_execute(entity)
 
 
 def publisher(node, msg_type, name):

@@ -185,7 +185,8 @@ class LiveParameters:
         from mtaps_ros.nodes import qos
         self.node, self.on_change = node, on_change
         self.params = {param.name: param for param in params}
-        self.changes = node.create_publisher(ParameterEvent, *qos.PARAMETER_CHANGES)
+        self.changes = node.create_publisher(ParameterEvent, *qos.PARAMETER_CHANGES,
+                                             event_callbacks=qos.QUIET_PUBLISHER)
         node.add_on_set_parameters_callback(self.check)
         node.add_post_set_parameters_callback(self.apply)
 
