@@ -6,6 +6,10 @@ import signal
 import subprocess
 from pathlib import Path
 
+# How long a process that did not stop gets to write its stacks before SIGKILL (a process without a SIGUSR1
+# handler ends at once).
+STACKS_WAIT_S = 1.0
+
 
 def start(argv, log_path: Path, mode: str = "w", stdin=subprocess.DEVNULL, **popen) -> subprocess.Popen:
     """`argv` as a child in a new session (a terminal's Ctrl-C reaches only its parent, which stops it by pid),
@@ -22,6 +26,12 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0
         try:
             proc.wait(timeout)
         except subprocess.TimeoutExpired:
-            os.kill(proc.pid, signal.SIGKILL)
-            proc.wait(5)
+            os.kill(proc.pid, signal.SIGUSR1)   # a node writes its threads' stacks to its log (nodes/runtime.py)
+            try:
+                proc.wait(STACKS_WAIT_S)
+            except subprocess.TimeoutExpired:
+                pass
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(5)
     return proc.returncode

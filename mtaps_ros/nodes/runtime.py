@@ -3,6 +3,7 @@ core/params.py (with descriptors and ranges; the live ones changeable at run tim
 bad input turned into one clear line and exit code 2 instead of a traceback, and a spin loop that ends cleanly
 on Ctrl-C and SIGTERM so that nodes can save and say LEAVE."""
 import argparse
+import faulthandler
 import re
 import signal
 import sys
@@ -14,6 +15,8 @@ from mtaps_ros.core import params as table
 from mtaps_ros.nodes import dds_profile
 
 EXIT_BAD_INPUT = 2
+# The longest a node's middleware teardown (destroy, shutdown, the interpreter's exit) may take.
+TEARDOWN_DEADLINE_S = 20.0
 # How much of a text from a message, a file or a command line may reach a terminal or a log: per word, per line.
 SHOWN_WORD, SHOWN_LINE = 120, 1000
 # The --params-file arguments of this process, once parse_command_line has seen them: the unknown-key check
@@ -253,6 +256,9 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
         print(f"{prog}: {shown(rcl_error_line(error))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     stop = StopRequest()
+    # SIGUSR1 writes every thread's Python stack to stderr (the node's log): a node that does not stop can say
+    # where it is before it is killed (mtaps_ros/processes.py asks so)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     node = executor = None
     try:
         node = build_node(options, source)
@@ -266,7 +272,11 @@ def run(prog, doc, params, build_node, argv=None, configure=None):
         return EXIT_BAD_INPUT
     finally:
         if node is not None:
-            node.close()
+            node.close()            # saves, says LEAVE, writes a bag's index: never cut short
+        # After close, nothing of ours is left to lose: a middleware teardown (or the interpreter's exit) that
+        # hangs has its stacks written to the log after TEARDOWN_DEADLINE_S, and the process ends with exit 1
+        faulthandler.dump_traceback_later(TEARDOWN_DEADLINE_S, exit=True)
+        if node is not None:
             node.destroy_node()
         if executor is not None:    # now, not in its __del__ after shutdown (a traceback on stderr then)
             executor.shutdown()
