@@ -50,7 +50,7 @@ def refused_count(line, verdict, teacher_id):
 def test_a_rogue_under_a_present_oracles_id_and_a_made_up_id_are_refused_and_change_nothing(
         tmp_path, ros_env, processes):
     rogue = processes.start_ready(PYTHON, ROGUE, "--teacher", "biased_right", "--intruder", "intruder",
-                                  "--leave-after", "40", "--fake-env-info", "env_a", name="rogue_teacher")
+                                  "--leave-at-episode", "6", "--fake-env-info", "env_a", name="rogue_teacher")
     logs, keystore, bag = tmp_path / "logs", tmp_path / "keys", tmp_path / "bag"
     config = write_config(tmp_path)
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs, "--keystore", keystore,
@@ -119,7 +119,7 @@ def test_with_authentication_off_the_allow_list_still_holds_and_the_summary_says
     made-up id is still refused by the allow-list, and the summary says authentication was off."""
     config = write_config(tmp_path, ", authentication: false")
     rogue = processes.start_ready(PYTHON, ROGUE, "--teacher", "biased_right", "--intruder", "intruder",
-                                  "--leave-after", "40", name="rogue_teacher")
+                                  "--leave-at-episode", "6", name="rogue_teacher")
     logs = tmp_path / "logs"
     log, summary = run_session(config, ros_env, tmp_path / "log.json", "--logs", logs)
     assert rogue_sent(processes, rogue)["forged LEAVE"] == 2

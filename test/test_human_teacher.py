@@ -408,7 +408,9 @@ def test_a_duplicate_or_empty_id_is_refused(tmp_path, ros_env, processes, tmux):
                       command=f"{EXE_DIR / 'human_teacher'} --ros-args -p teacher_id:=alice")
         assert exit_code(tmux, window) == 2
         assert "teacher id 'alice' is already teaching in this session" in tmux.screen(window)
-        assert len(events_of(log, "alice", "ARRIVE")) == 1
+        # refused before its ARRIVE, or (when it had not discovered the first one yet) on the first one's ARRIVE
+        # coming after its own: either way no LEAVE, which would have merged the first alice
+        assert len(events_of(log, "alice", "ARRIVE")) in (1, 2) and not events_of(log, "alice", "LEAVE")
         first = teacher_pid(tmux)
         tmux.run("kill-session")      # every terminal gone at once (the read end reports EOF or EIO)
         wait_for(lambda: events_of(log, "alice", "LEAVE"), 10, message="alice's LEAVE")

@@ -204,3 +204,30 @@ def test_a_departure_between_a_feedback_and_its_transition_keeps_that_feedback(t
     finally:
         for node in (learner, env):
             node.destroy_node()
+
+
+def test_an_earlier_arrive_of_our_id_from_another_process_refuses_us_without_a_leave(ros_in_process):
+    """Two processes with one teacher id, the second not yet aware of the first when it arrived: the first's
+    ARRIVE (stamped earlier) refuses the second, which then sends no LEAVE; our own ARRIVE, and the learner's
+    re-admission ARRIVE (stamped later), do not."""
+    from rclpy.node import Node
+    from builtin_interfaces.msg import Time
+    from mtaps_ros.nodes.presence import Presence
+    from mtaps_ros.nodes.runtime import BadInput
+    ros_in_process(["--ros-args"])
+    node = Node("second_alice")
+    try:
+        presence = Presence(node, "alice")
+        presence.arrive(3, 0, "human")
+        (ours,) = presence.stamps
+        later = convert.teacher_event("alice", TeacherEvent.ARRIVE, 3, Time(sec=ours[0] + 5, nanosec=ours[1]))
+        own = convert.teacher_event("alice", TeacherEvent.ARRIVE, 3, Time(sec=ours[0], nanosec=ours[1]))
+        presence.on_teacher_event(own)
+        presence.on_teacher_event(later)
+        assert not presence.left
+        earlier = convert.teacher_event("alice", TeacherEvent.ARRIVE, 0, Time(sec=ours[0] - 5, nanosec=ours[1]))
+        with pytest.raises(BadInput, match="teacher id 'alice' is already teaching in this session"):
+            presence.on_teacher_event(earlier)
+        assert presence.left        # so its leave() on the way out publishes nothing
+    finally:
+        node.destroy_node()

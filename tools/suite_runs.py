@@ -49,8 +49,11 @@ def one_run(repo, work, index, timeout, burners):
     started = time.monotonic()
     try:
         with open(log_path, "w") as log:
+            # SIGINT back at its default in make and pytest: a shell starting this tool in the background
+            # (`... &`) has it ignored, and an ignored signal stays ignored across exec
             make = subprocess.Popen(["make", "test"], cwd=clone, stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
+                                    stdin=subprocess.DEVNULL, start_new_session=True,
+                                    preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
             try:
                 code = make.wait(timeout)
             except subprocess.TimeoutExpired:

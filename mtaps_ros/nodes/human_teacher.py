@@ -28,7 +28,7 @@ from mtaps_ros.core import params as table
 from mtaps_ros.credit import CreditWindow, credited_index
 from mtaps_ros.nodes import dds_profile, qos, runtime, terminal
 from mtaps_ros.nodes.admission import MessageSigner
-from mtaps_ros.nodes.presence import Presence
+from mtaps_ros.nodes.presence import Presence, already_teaching
 from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, PaceControl, TeacherEvent, Transition
 
 PARAMS = table.HUMAN_TEACHER + table.TEACHER_AUTH + table.NONCE
@@ -162,8 +162,7 @@ class HumanTeacher(Node):
             self.status = "connecting: waiting for the learner to hear this teacher ..."
             return
         if self.teacher_id in self.present or self.count_publishers(qos.alive_topic(self.teacher_id)) > 0:
-            raise runtime.BadInput(f"teacher id {self.teacher_id!r} is already teaching in this session: choose "
-                                   "another id")
+            raise already_teaching(self.teacher_id)
         self.ready_poll.cancel()
         self.presence = Presence(self, self.teacher_id)
         self.presence.signer = self.signer

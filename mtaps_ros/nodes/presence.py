@@ -6,8 +6,13 @@ from rclpy.duration import Duration
 
 from mtaps_interfaces.msg import TeacherEvent
 from mtaps_ros.nodes import convert, qos
+from mtaps_ros.nodes.runtime import BadInput
 
 LEAVE_ACK_TIMEOUT_S = 2.0
+
+
+def already_teaching(teacher_id):
+    return BadInput(f"teacher id {teacher_id!r} is already teaching in this session: choose another id")
 
 
 class Presence:
@@ -18,6 +23,7 @@ class Presence:
         self.arrived = self.left = False
         self.signer = None            # an admission.MessageSigner: ARRIVE and LEAVE signed with the teacher's key
         self.arrival = None         # (leave_episode, description) of the ARRIVE, to arrive again the same way
+        self.stamps = set()         # (sec, nanosec) of every ARRIVE of ours: an earlier one of our id is not ours
         self.lost_at_episode = None  # the episode of a LOST of this teacher not yet followed by an ARRIVE
         self.after_lost = None
         qos.subscription(node, TeacherEvent, "teacher_events", self.on_teacher_event)
@@ -25,8 +31,10 @@ class Presence:
     def arrive(self, episode, leave_episode, description):
         """ARRIVE at `episode`; `leave_episode` > episode announces the departure in advance (else 0)."""
         leave = leave_episode if leave_episode > episode else 0
+        stamp = self.stamp()
+        self.stamps.add((stamp.sec, stamp.nanosec))
         self.events.publish(self.signed(convert.teacher_event(self.teacher_id, TeacherEvent.ARRIVE, episode,
-                                                              self.stamp(), leave_episode=leave,
+                                                              stamp, leave_episode=leave,
                                                               description=description)))
         self.arrived, self.arrival = True, (leave_episode, description)
 
@@ -37,6 +45,9 @@ class Presence:
         LOST's episode, unless the stay is over by then)."""
         if msg.teacher_id != self.teacher_id or not self.arrived or self.left:
             return
+        if msg.kind == TeacherEvent.ARRIVE and self.is_earlier_other(msg.header.stamp):
+            self.left = True                        # no LEAVE: it would take the other one's tables away
+            raise already_teaching(self.teacher_id)
         if msg.kind == TeacherEvent.ARRIVE:
             self.lost_at_episode = None             # admitted again (by the learner, or by our own ARRIVE)
         elif msg.kind == TeacherEvent.LOST and self.lost_at_episode is None:
@@ -44,6 +55,12 @@ class Presence:
             self.node.get_logger().warning(f"declared LOST by the learner at episode {msg.episode} while still "
                                            "here (a cut link or a stall)")
             self.after_lost = self.node.create_timer(qos.LIVELINESS_LEASE_S, self.arrive_again)
+
+    def is_earlier_other(self, stamp):
+        """An ARRIVE of our id stamped before our first is another process's: the check before our ARRIVE
+        (the events' history, the heartbeat) can miss it while discovery of that process is under way."""
+        when = (stamp.sec, stamp.nanosec)
+        return when not in self.stamps and when < min(self.stamps)
 
     def arrive_again(self):
         self.node.destroy_timer(self.after_lost)

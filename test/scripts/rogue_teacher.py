@@ -1,12 +1,12 @@
 """A hostile participant against teacher authentication (issue 8), a real rclpy process on the test's domain:
 
-    rogue_teacher.py --teacher biased_right --intruder intruder --leave-after 30
+    rogue_teacher.py --teacher biased_right --intruder intruder --leave-at-episode 6
 
 - for each Action naming --teacher: Feedback under its id on that very step, unsigned (all-zero tag), with a
   made-up tag, and the genuine teacher's last signed Feedback replayed as captured and with its value flipped;
-- after --leave-after Actions: a LEAVE under --teacher, unsigned and with a made-up tag, and its captured
-  signed ARRIVE replayed;
-- at start and after --leave-after Actions: ARRIVE of --intruder, an id the session does not name (with a
+- at the first Action it sees of episode --leave-at-episode or later (so also when it was matched late): a
+  LEAVE under --teacher, unsigned and with a made-up tag, and its captured signed ARRIVE replayed;
+- at start and at that Action: ARRIVE of --intruder, an id the session does not name (with a
   heartbeat of its own, so it is alive), and Feedback from it on every Action;
 - with --fake-env-info, before all that: an EnvInfo of the session's map with another nonce (transient_local,
   like the env's), after which a teacher that took it would sign with the wrong nonce.
@@ -22,7 +22,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--teacher", default="biased_right")
     parser.add_argument("--intruder", default="intruder")
-    parser.add_argument("--leave-after", type=int, default=30)
+    parser.add_argument("--leave-at-episode", type=int, default=6)
     parser.add_argument("--fake-env-info", metavar="MAP", help="publish a fake EnvInfo of this map first")
     parser.add_argument("--seconds", type=float, default=600.0)
     args = parser.parse_args()
@@ -43,7 +43,7 @@ def main():
     feedback = qos.publisher(node, Feedback, "feedback")
     events = qos.publisher(node, TeacherEvent, "teacher_events")
     node.create_publisher(Empty, qos.alive_topic(args.intruder), qos.ALIVE)        # the intruder looks alive
-    sent, seen = Counter(), {"actions": 0, "feedback": None, "arrive": None}
+    sent, seen = Counter(), {"feedback": None, "arrive": None, "left": False}
     made_up = random.Random(1)
 
     def fake_tag():
@@ -67,7 +67,6 @@ def main():
             seen["arrive"] = msg
 
     def on_action(msg):
-        seen["actions"] += 1
         step = dict(episode=msg.episode, step=msg.step, state=msg.state, action=msg.action)
         if args.teacher in msg.present_teachers:
             send(feedback, Feedback(teacher_id=args.teacher, value=-1, **step), "unsigned feedback")
@@ -80,7 +79,8 @@ def main():
                 send(feedback, captured, "altered replay")
                 seen["feedback"] = None
         send(feedback, Feedback(teacher_id=args.intruder, value=1, **step), "intruder feedback")
-        if seen["actions"] == args.leave_after:
+        if msg.episode >= args.leave_at_episode and not seen["left"]:
+            seen["left"] = True
             for tag in (None, fake_tag()):
                 leave = TeacherEvent(teacher_id=args.teacher, kind=TeacherEvent.LEAVE, episode=msg.episode)
                 if tag is not None:
