@@ -273,7 +273,7 @@ class Supervisor:
         self.notes = []             # one line per thing that happened, printed as it happens
         self.problem = None         # why the session must stop, once it must
         self.restarted = set()
-        self.resuming = None        # (name, episode, transitions seen before, deadline)
+        self.resuming = None        # (name, episode, transitions seen before, restart wall time, deadline)
         self.bag_parts = [record_dir] if record_dir else []
         self.dead_parts = []
         self.finish_deadline = None
@@ -336,7 +336,8 @@ class Supervisor:
             teachers = [t for t in self.config.session_teachers if self.children.running(t)]
             argv = learner_command(self.config_path, teachers, bool(self.bag_parts), self.auth)[1]
         self.children.start(name, argv)
-        self.resuming = (name, episode, len(self.log.transitions), time.monotonic() + self.RESUME_TIMEOUT_S)
+        self.resuming = (name, episode, len(self.log.transitions), time.time(),
+                         time.monotonic() + self.RESUME_TIMEOUT_S)
         self.note(f"{name} died ({exit_text(code)}) at episode {episode}: restarted once to resume from the "
                   "saved state")
 
@@ -354,8 +355,9 @@ class Supervisor:
     def check_resumed(self):
         if self.resuming is None:
             return
-        name, episode, seen, deadline = self.resuming
-        if any(row["episode"] >= episode for row in self.log.transitions[seen:]):
+        name, episode, seen, restarted_at, deadline = self.resuming
+        # stamped after the restart: the dead process's last Transitions can still be on their way to the log
+        if any(row["episode"] >= episode and row["stamp"] > restarted_at for row in self.log.transitions[seen:]):
             self.resuming = None
             self.note(f"{name} restarted: the session resumed at episode {episode}")
         elif time.monotonic() > deadline:

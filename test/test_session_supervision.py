@@ -122,3 +122,27 @@ def test_a_full_disk_stops_the_recording_not_the_session(tmp_path, ros_env):
     assert f"recording stopped: the disk of {disk / 'bag'} is full" in err
     assert "40 episodes" in out
     assert sum("recording stopped" in line for line in err.splitlines()) == 1
+
+
+def test_only_a_transition_stamped_after_the_restart_shows_that_the_session_resumed(tmp_path):
+    """The dead env's last Transitions can reach the log after its restart: they are not the resumption (the
+    session then never stopped while the new env, at episode 0, refused the learner's step)."""
+    import sys
+    import time
+    from mtaps_ros.session import Children, SessionLog, Supervisor
+    children, log = Children(tmp_path), SessionLog(episodes=10)
+    children.start("env_node", [sys.executable, "-c", "import time; time.sleep(60)"])
+    supervisor = Supervisor(children, log, tmp_path / "session.yaml", None)
+    row = dict(episode=3, step=3, state=1, action=1, reward=-0.5, next_state=2, done=False, truncated=False,
+               feedback_from=[])
+    try:
+        log.add_transition(dict(row, step=2), time.time())
+        supervisor.stepper_ended("env_node", -9)
+        log.add_transition(row, time.time() - 1.0)          # sent by the dead env before it died
+        supervisor.check_resumed()
+        assert supervisor.resuming is not None and supervisor.problem is None
+        log.add_transition(dict(row, step=4), time.time() + 1.0)
+        supervisor.check_resumed()
+        assert supervisor.resuming is None and "the session resumed at episode 3" in supervisor.notes[-1]
+    finally:
+        children.stop_all()
