@@ -17,8 +17,9 @@ def test_sigusr1_writes_a_running_nodes_stacks_and_it_goes_on(ros_env, processes
         env = processes.node("env_node", "--ros-args", *TRUSTED)
         wait_for(lambda: log.matched.get("/mtaps/transition", 0) >= 1, 60, message="env_node up")
         os.kill(env.pid, signal.SIGUSR1)
-        wait_for(lambda: "most recent call first" in env.log_path.read_text(), 10, message="the stacks in the log")
-        assert "runtime.py" in env.log_path.read_text() and env.poll() is None
+        # faulthandler writes a stack frame by frame: the frame of runtime.run is among the last ones
+        wait_for(lambda: "runtime.py" in env.log_path.read_text(), 10, message="the stacks in the log")
+        assert "most recent call first" in env.log_path.read_text() and env.poll() is None
         assert processes.stop(env) == 0
 
 
