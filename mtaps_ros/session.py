@@ -53,13 +53,14 @@ def recorder_command(record_dir):
     return "recorder", [EXE_DIR / "recorder", "--ros-args", "-p", f"output:={record_dir}"]
 
 
-def learner_command(config_path, teachers, recording, auth=None):
-    """The learner waits for the ARRIVE of `teachers` and for its status subscribers: this session's observer,
-    and the recorder when `recording`."""
+def learner_command(config_path, config, teachers, recording, auth=None):
+    """The learner waits for the ARRIVE of `teachers` and for its status subscribers: the config's own
+    (learner_node.wait_for_subscribers, e.g. an experimenter's monitor), this session's observer, and the
+    recorder when `recording`."""
     wait = ["-p", f"wait_for_teachers:=[{', '.join(teachers)}]"] if teachers else []
+    subscribers = config.learner_node["wait_for_subscribers"] + (2 if recording else 1)
     return "learner_node", [EXE_DIR / "learner_node", "--ros-args", "--params-file", str(config_path), *wait,
-                            "-p", f"wait_for_subscribers:={2 if recording else 1}",
-                            *(auth.node_args() if auth else [])]
+                            "-p", f"wait_for_subscribers:={subscribers}", *(auth.node_args() if auth else [])]
 
 
 def node_commands(config_path, config, record_dir=None, auth=None):
@@ -72,7 +73,7 @@ def node_commands(config_path, config, record_dir=None, auth=None):
     commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}",
                             *(auth.teacher_args(teacher) if auth else [])])
                  for teacher in config.session_teachers]
-    commands.append(learner_command(config_path, list(config.session_teachers), bool(record_dir), auth))
+    commands.append(learner_command(config_path, config, list(config.session_teachers), bool(record_dir), auth))
     return commands
 
 
@@ -334,7 +335,7 @@ class Supervisor:
         argv = self.children.commands[name]
         if name == "learner_node":
             teachers = [t for t in self.config.session_teachers if self.children.running(t)]
-            argv = learner_command(self.config_path, teachers, bool(self.bag_parts), self.auth)[1]
+            argv = learner_command(self.config_path, self.config, teachers, bool(self.bag_parts), self.auth)[1]
         self.children.start(name, argv)
         self.resuming = (name, episode, len(self.log.transitions), time.time(),
                          time.monotonic() + self.RESUME_TIMEOUT_S)

@@ -45,6 +45,16 @@ def genuine_steps(log, grid):
     return [steps[key] for key in sorted(steps)]
 
 
+def gated_config(tmp_path):
+    """test_session's config, its learner also waiting for a `rogue.py --gate` (one more status subscriber): a
+    rogue started before a loaded session is then heard before the session's steps have gone."""
+    path = write_config(tmp_path)
+    text = path.read_text()
+    assert text.count("update_f: weighted") == 1
+    path.write_text(text.replace("update_f: weighted", "update_f: weighted, wait_for_subscribers: 1"))
+    return path
+
+
 def assert_learner_equals_runner(log, config_path):
     """The learner's tables at every episode end, and every step, equal the headless runner's for the config."""
     config = load_config(config_path)
@@ -70,8 +80,8 @@ def assert_learner_equals_runner(log, config_path):
 ], ids=["next_state_1000000", "done", "feedback_1e9_or_past"])
 def test_a_bad_message_for_the_current_step_is_refused_and_changes_nothing(tmp_path, ros_env, processes,
                                                                            rogue_args, refused):
-    rogue = processes.start_ready(PYTHON, ROGUE, *rogue_args, name="rogue")
-    log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json")
+    rogue = processes.start_ready(PYTHON, ROGUE, *rogue_args, "--gate", name="rogue")
+    log, _ = run_session(gated_config(tmp_path), ros_env, tmp_path / "log.json")
     assert rogue_sent(processes, rogue) > 0
     assert log["statuses"][-1][refused] > 0
     if refused == "rejected_transitions":       # the session's log believes none of them either
@@ -83,12 +93,12 @@ def test_a_bad_message_for_the_current_step_is_refused_and_changes_nothing(tmp_p
 
 def test_fuzzed_transitions_and_feedback_at_the_live_learner_change_nothing(tmp_path, ros_env, processes):
     """Random values in every field of a Transition and a Feedback for each step the learner takes."""
-    rogue = processes.start_ready(PYTHON, ROGUE, "fuzz", "--teacher", "biased_right", name="rogue")
+    rogue = processes.start_ready(PYTHON, ROGUE, "fuzz", "--teacher", "biased_right", "--gate", name="rogue")
     logs = tmp_path / "logs"
-    log, _ = run_session(write_config(tmp_path), ros_env, tmp_path / "log.json", "--logs", logs)
-    # the session's 40 steps can run before the rogue's subscription is matched (it was at step 20 in one idle
-    # run): at least 10 steps fuzzed, each a Transition and a Feedback
-    assert rogue_sent(processes, rogue) >= 20
+    log, _ = run_session(gated_config(tmp_path), ros_env, tmp_path / "log.json", "--logs", logs)
+    # the learner waited for the rogue: every step but perhaps the first fuzzed, each a Transition and a Feedback
+    assert rogue_sent(processes, rogue) >= 2 * (len(genuine_steps(log, load_config(tmp_path / "session.yaml")
+                                                                   .load_grid())) - 1)
     last = log["statuses"][-1]
     assert last["rejected_transitions"] > 0 and last["rejected_feedback"] > 0
     assert "Traceback" not in (logs / "learner_node.log").read_text()

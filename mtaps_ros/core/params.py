@@ -86,13 +86,14 @@ LEARNER_NODE = (
           choices=("off", "gate")),
 )
 
-# The live learner's own: a session config's learner_node section may carry them (`mtaps session` sets the two
-# waits itself).
+# The live learner's own: a session config's learner_node section may carry them (`mtaps session` sets
+# wait_for_teachers itself, and adds its own subscribers to wait_for_subscribers).
 LEARNER_LIVE = (
     Param("wait_for_teachers", STRING_ARRAY, None,
           "teacher ids whose ARRIVE the learner waits for before it acts (the session sets it)"),
-    Param("wait_for_subscribers", INTEGER, 0, "subscribers of /mtaps/learner/status (session observer, recorder) "
-          "the learner waits for before it acts, so that they miss no step", 0, 1000),
+    Param("wait_for_subscribers", INTEGER, 0, "subscribers of /mtaps/learner/status (e.g. a monitor) the learner "
+          "waits for before it acts, so that they miss no step; `mtaps session` adds its observer and recorder",
+          0, 1000),
     Param("reply_timeout", DOUBLE, 0.5, "seconds (beyond a paced env's tick) without the Transition or Feedback of "
           "a step before the learner asks again (publishes its Action again) or, after 3 tries, skips the feedback",
           0.01, 3600.0),

@@ -10,7 +10,11 @@ sends what no well-behaved node would, and prints what it sent as one JSON line 
     rogue.py fuzz --teacher ID                            for each Action, a Transition and a Feedback (as ID
                                                           or a rogue) of that step with random other fields
 Each mode prints "ready" once its publishers and subscriptions exist, and runs until --seconds pass or
---limit messages went out (or SIGINT/SIGTERM)."""
+--limit messages went out (or SIGINT/SIGTERM).
+
+With --gate the rogue also subscribes to the learner's status, once the topic it acts on has a publisher: a
+learner waiting for one more status subscriber (wait_for_subscribers) then starts only after this rogue hears
+it, not after a loaded session's steps have gone."""
 import argparse
 import json
 import time
@@ -29,12 +33,13 @@ def main():
     parser.add_argument("--limit", type=int, default=10**9)
     parser.add_argument("--skip", type=int, default=0)
     parser.add_argument("--seconds", type=float, default=3600.0)
+    parser.add_argument("--gate", action="store_true")
     args = parser.parse_args()
 
     import rclpy
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
-    from mtaps_interfaces.msg import Action, EnvState, Feedback, TeacherEvent, Transition
+    from mtaps_interfaces.msg import Action, EnvState, Feedback, LearnerStatus, TeacherEvent, Transition
     from mtaps_ros.nodes import dds_profile, qos
     from mtaps_ros.nodes.runtime import StopRequest
 
@@ -50,7 +55,7 @@ def main():
             publisher.publish(msg)
             sent["messages"] += 1
 
-    periodic = None
+    periodic = trigger = gate = None
     if args.mode == "transition":
         transitions = qos.publisher(node, Transition, "transition")
 
@@ -58,7 +63,7 @@ def main():
             bad = Transition(episode=msg.episode, step=msg.step, state=msg.state, action=msg.action, reward=-0.5,
                              next_state=msg.state if args.next_state is None else args.next_state, done=args.done)
             count(transitions, bad)
-        qos.subscription(node, Action, "action", on_action)
+        trigger = qos.subscription(node, Action, "action", on_action)
     elif args.mode == "action":
         actions = qos.publisher(node, Action, "action")
 
@@ -68,7 +73,7 @@ def main():
             seen["states"] += 1
             if msg.phase == EnvState.RUNNING and seen["states"] > args.skip:
                 count(actions, Action(episode=msg.episode, step=msg.step, state=msg.state, action=3))
-        qos.subscription(node, EnvState, "env_state", on_state)
+        trigger = qos.subscription(node, EnvState, "env_state", on_state)
     elif args.mode == "feedback":
         feedback = qos.publisher(node, Feedback, "feedback")
 
@@ -80,7 +85,7 @@ def main():
                                                  (max(msg.episode - 1, 0), 0, 2, 1)):
                 count(feedback, Feedback(teacher_id=args.teacher, episode=episode, step=step, state=state,
                                          action=action, value=1))
-        qos.subscription(node, Transition, "transition", on_transition)
+        trigger = qos.subscription(node, Transition, "transition", on_transition)
     elif args.mode == "flood":
         feedback = qos.publisher(node, Feedback, "feedback")
         rogues = [f"rogue_{i}" for i in range(args.ids)]
@@ -109,7 +114,7 @@ def main():
                 step=msg.step if rng.random() < 0.5 else int(rng.integers(0, 2**32)),
                 state=int(rng.integers(0, 2**32)), action=int(rng.integers(0, 256)),
                 value=int(rng.integers(-128, 128))))
-        qos.subscription(node, Action, "action", on_action)
+        trigger = qos.subscription(node, Action, "action", on_action)
     elif args.mode == "arrive":
         events = qos.publisher(node, TeacherEvent, "teacher_events")
         time.sleep(1.0)         # discovery: the burst itself is the test
@@ -122,6 +127,8 @@ def main():
     print("ready", flush=True)
     deadline = time.monotonic() + args.seconds
     while not stop.requested and time.monotonic() < deadline and sent["messages"] < args.limit:
+        if args.gate and gate is None and trigger is not None and trigger.get_publisher_count() > 0:
+            gate = qos.subscription(node, LearnerStatus, "status", lambda msg: None)
         if args.mode == "flood" and fast:
             for teacher_id in fast:
                 count(feedback, Feedback(teacher_id=teacher_id, episode=0, step=0, state=2, action=1, value=1))
