@@ -3,6 +3,7 @@
 
     python3 tools/suite_runs.py --runs 5                 # 5 fresh clones of HEAD, one after another
     python3 tools/suite_runs.py --runs 5 --burners 2     # the same with two busy-looping processes
+    python3 tools/suite_runs.py --commit abc1234         # clones of that commit
 
 A flaky suite keeps good work from landing, and a flake shows only over several runs on a fresh clone
 (nothing installed, nothing cached but pip's). Each run clones the repository into a temporary folder,
@@ -41,9 +42,10 @@ def stop(processes):
 TEARDOWN_S = 60.0
 
 
-def one_run(repo, work, index, timeout, burners):
+def one_run(repo, commit, work, index, timeout, burners):
     clone = work / f"clone-{index}"
     subprocess.run(["git", "clone", "-q", str(repo), str(clone)], check=True)
+    subprocess.run(["git", "-C", str(clone), "checkout", "-q", commit], check=True)
     log_path = work / f"run-{index}.log"
     burning = start_burners(burners)
     started = time.monotonic()
@@ -84,18 +86,24 @@ def main(argv=None):
     parser.add_argument("--timeout", type=float, default=5400.0,
                         help="seconds a run may take (5400, as CI allows)")
     parser.add_argument("--keep", metavar="DIR", help="keep the logs in DIR (default: a temporary folder)")
+    parser.add_argument("--commit", default="HEAD", help="the commit every run tests, resolved once at the start, "
+                                                         "so that commits made meanwhile change nothing (HEAD)")
     args = parser.parse_args(argv)
     if args.runs < 1 or args.burners < 0 or args.timeout <= 0:
         parser.error("--runs must be at least 1, --burners at least 0, --timeout positive")
     repo = Path(args.repo).resolve()
     work = Path(args.keep or tempfile.mkdtemp(prefix="mtaps-suite-runs-"))
     work.mkdir(parents=True, exist_ok=True)
-    head = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"], capture_output=True,
-                          text=True, check=True).stdout.strip()
-    print(f"{args.runs} fresh clones of {repo} at {head}, {args.burners} CPU burners; logs in {work}", flush=True)
+    resolved = subprocess.run(["git", "-C", str(repo), "rev-parse", "--verify", "--quiet",
+                               f"{args.commit}^{{commit}}"], capture_output=True, text=True)
+    if resolved.returncode != 0:
+        parser.error(f"--commit {args.commit!r}: no such commit in {repo}")
+    commit = resolved.stdout.strip()
+    print(f"{args.runs} fresh clones of {repo} at {commit[:7]}, {args.burners} CPU burners; logs in {work}",
+          flush=True)
     results = []
     for index in range(1, args.runs + 1):
-        result = one_run(repo, work, index, args.timeout, args.burners)
+        result = one_run(repo, commit, work, index, args.timeout, args.burners)
         results.append(result)
         print(f"run {index}: exit {result['exit']}, {result['summary']}, {result['seconds']:.0f} s"
               + (f"; failed: {', '.join(result['failed'])}" if result["failed"] else ""), flush=True)
