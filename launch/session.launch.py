@@ -1,7 +1,7 @@
 """A session on a real ROS 2 Jazzy install: `ros2 launch mtaps_ros session.launch.py`, the demo config by
 default, another with `MTAPS_SESSION_CONFIG=FILE ros2 launch mtaps_ros session.launch.py`.
 
-It mirrors `mtaps session` (mtaps_ros/session.py): env_node, learner_node and one oracle_teacher per entry
+It mirrors `mtaps session` (mtaps_ros/cli/session.py): env_node, learner_node and one oracle_teacher per entry
 of the config's `mtaps.teachers`, every node reading the same params file. At the session's end every node
 exits 0 by itself (the teachers and the learner on the env's FINISHED, the learner merging and saving the
 teachers still present; env_node once the learner is gone) and the launch ends with them. When env_node

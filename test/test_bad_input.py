@@ -6,7 +6,7 @@ import subprocess
 import pytest
 
 from conftest import EXE_DIR
-from mtaps_ros.session import SessionLog
+from mtaps_ros.cli.session import SessionLog
 
 NODES = ["env_node", "learner_node", "oracle_teacher", "recorder", "human_teacher"]
 

@@ -197,7 +197,7 @@ def test_open_gate_without_keys_admits_everyone_and_says_so():
 
 
 def test_core_auth_imports_no_ros_or_bags():
-    probe = ("import sys, mtaps_ros.core.auth, mtaps_ros.core.keys_cli\n"
+    probe = ("import sys, mtaps_ros.core.auth, mtaps_ros.cli.keys\n"
              "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'mcap') or "
              "m.startswith(('mtaps_ros.nodes', 'mtaps_ros.bag'))))")
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=60)

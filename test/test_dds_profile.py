@@ -10,9 +10,8 @@ from mtaps_ros.wheels import child_environment
 
 PACKAGE = Path(__file__).resolve().parent.parent / "mtaps_ros"
 VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
-SHELL_MODULES = sorted({f"mtaps_ros.nodes.{path.stem}" for path in (PACKAGE / "nodes").glob("*.py")
-                        if path.stem != "__init__"} | {"mtaps_ros.nodes", "mtaps_ros.session", "mtaps_ros.monitor",
-                                                       "mtaps_ros.pace"})
+SHELL_MODULES = sorted({f"mtaps_ros.{package}.{path.stem}" for package in ("nodes", "cli")
+                        for path in (PACKAGE / package).glob("*.py") if path.stem != "__init__"} | {"mtaps_ros.nodes"})
 
 
 def run_python(code, **variables):

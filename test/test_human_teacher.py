@@ -232,7 +232,7 @@ def test_undo_cancels_exactly_and_the_study_log_records_every_key(tmp_path, ros_
     # count the two presses as undone, and none as standing
     processes.stop(learner)
     assert "alice 0/0/0 (2 undone, not counted)" in learner.log_path.read_text()
-    from mtaps_ros.session import SessionLog
+    from mtaps_ros.cli.session import SessionLog
     counted = SessionLog(episodes=10 ** 6, feedback=[f for f in log.feedback if f["teacher_id"] == "alice"])
     assert counted.feedback_counts() == {"alice": {"positive": 0, "negative": 0, "abstain": 0, "undone": 2}}
     processes.stop(recorder)

@@ -1,6 +1,6 @@
 """The layers of docs/DESIGN.md hold, function-local imports included: core imports nothing of bag, nodes,
-cli, mcap or rclpy; bag imports no nodes, cli or rclpy; the rclpy shell is the only place that imports rclpy
-or the generated messages."""
+cli, mcap or rclpy; bag imports no nodes, cli or rclpy; nodes import no cli (the commands, which may import
+everything)."""
 import ast
 from pathlib import Path
 
@@ -8,9 +8,10 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "mtaps_ros"
 FORBIDDEN = {
-    "core": ("mtaps_ros.bag", "mtaps_ros.nodes", "mtaps_ros.cli", "mtaps_ros.session", "mcap", "mcap_ros2",
-             "rclpy", "mtaps_interfaces", "std_msgs"),
-    "bag": ("mtaps_ros.nodes", "mtaps_ros.cli", "mtaps_ros.session", "rclpy", "mtaps_interfaces", "std_msgs"),
+    "core": ("mtaps_ros.bag", "mtaps_ros.nodes", "mtaps_ros.cli", "mcap", "mcap_ros2", "rclpy", "mtaps_interfaces",
+             "std_msgs"),
+    "bag": ("mtaps_ros.nodes", "mtaps_ros.cli", "rclpy", "mtaps_interfaces", "std_msgs"),
+    "nodes": ("mtaps_ros.cli",),
 }
 
 

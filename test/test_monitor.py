@@ -1,11 +1,11 @@
-"""The experimenter's view: mtaps_ros/monitor.py's Progress from messages (in process), `mtaps session`
+"""The experimenter's view: mtaps_ros/cli/watch.py's Progress from messages (in process), `mtaps session`
 showing it for a paced session (real processes), and the session summary crediting people."""
 import subprocess
 import sys
 
 from conftest import VENV
-from mtaps_ros.monitor import Progress
-from mtaps_ros.session import SessionLog
+from mtaps_ros.cli.watch import Progress
+from mtaps_ros.cli.session import SessionLog
 
 PACED = """
 /**:

@@ -129,7 +129,7 @@ def test_only_a_transition_stamped_after_the_restart_shows_that_the_session_resu
     session then never stopped while the new env, at episode 0, refused the learner's step)."""
     import sys
     import time
-    from mtaps_ros.session import Children, SessionLog, Supervisor
+    from mtaps_ros.cli.session import Children, SessionLog, Supervisor
     children, log = Children(tmp_path), SessionLog(episodes=10)
     children.start("env_node", [sys.executable, "-c", "import time; time.sleep(60)"])
     supervisor = Supervisor(children, log, tmp_path / "session.yaml", None)

@@ -11,17 +11,17 @@ import sys
 # subcommand -> (module, one-line summary for `mtaps --help`)
 COMMANDS = {
     "experiment": ("mtaps_ros.cli.experiment", "run a Figure 2 experiment headless, over many trials"),
-    "session": ("mtaps_ros.session", "run a live session: env, learner and oracle teachers as ROS 2 nodes"),
+    "session": ("mtaps_ros.cli.session", "run a live session: env, learner and oracle teachers as ROS 2 nodes"),
     "teach": ("mtaps_ros.nodes.human_teacher", "teach the learner from this terminal (+/- keys)"),
-    "watch": ("mtaps_ros.monitor", "watch a live session: progress, teachers and their counts, warnings"),
-    "pace": ("mtaps_ros.pace", "pause, resume or start a paced session"),
+    "watch": ("mtaps_ros.cli.watch", "watch a live session: progress, teachers and their counts, warnings"),
+    "pace": ("mtaps_ros.cli.pace", "pause, resume or start a paced session"),
     "score": ("mtaps_ros.bag.score", "score recorded sessions: rewards, Q-difference, teachers, switch dips"),
     "compare": ("mtaps_ros.bag.compare", "overlay sessions or conditions in the Figure 2 layout"),
     "play": ("mtaps_ros.cli.play", "replay a bag onto live topics, with its timing or scaled"),
     "recover": ("mtaps_ros.bag.recover", "repair a bag whose writer died without closing it"),
     "check": ("mtaps_ros.bag.check", "check that bags are ordered, indexed and consistent, as mcap doctor does"),
     "fit-teacher": ("mtaps_ros.bag.fit_teacher", "fit the Section 4 teacher model to a recorded teacher"),
-    "keys": ("mtaps_ros.core.keys_cli", "create and list teachers' secret keys in a keystore directory"),
+    "keys": ("mtaps_ros.cli.keys", "create and list teachers' secret keys in a keystore directory"),
 }
 
 

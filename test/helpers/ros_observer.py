@@ -83,7 +83,7 @@ def main(out):
     from rclpy.executors import SingleThreadedExecutor
     from mtaps_ros.nodes.runtime import StopRequest
     from mtaps_ros.nodes.observer import SessionObserver
-    from mtaps_ros.session import SessionLog
+    from mtaps_ros.cli.session import SessionLog
 
     dds_profile.apply()
     rclpy.init()

@@ -4,7 +4,7 @@ each teacher's command is prefixed with `ip netns exec TEACHER_NAMESPACE`, so en
 observer are on host A and every teacher is on host B."""
 import sys
 
-from mtaps_ros import session
+from mtaps_ros.cli import session
 
 
 def main(teacher_namespace, session_args):

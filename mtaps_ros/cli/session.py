@@ -18,7 +18,7 @@ from pathlib import Path
 
 from mtaps_ros import processes
 from mtaps_ros.core.gridworld import BatchedGrid, MapError, map_contradiction
-from mtaps_ros.monitor import watch_paced
+from mtaps_ros.cli.watch import watch_paced
 from mtaps_ros.protocol import FEEDBACK_NAMES
 from mtaps_ros.nodes.runtime import StopRequest, shown
 from mtaps_ros.session_auth import SessionAuthError, session_auth
@@ -124,6 +124,11 @@ class SessionLog:
     def add_status(self, status, stamp):
         self.statuses.append(dict(status, stamp=stamp))
         self.last_status_stamp = stamp
+
+    @property
+    def episode(self):
+        """The episode of the last Transition seen (0 before the first)."""
+        return self.transitions[-1]["episode"] if self.transitions else 0
 
     @property
     def status(self):
@@ -330,7 +335,7 @@ class Supervisor:
             self.problem = f"{name} died again ({exit_text(code)}) after its restart: the session stops"
             return
         self.restarted.add(name)
-        episode = self.log.transitions[-1]["episode"] if self.log.transitions else 0
+        episode = self.log.episode
         argv = self.children.commands[name]
         if name == "learner_node":
             teachers = [t for t in self.config.session_teachers if self.children.running(t)]
@@ -347,7 +352,7 @@ class Supervisor:
                 del self.dead_teachers[teacher_id]
             elif time.monotonic() > deadline and self.send_leave:
                 del self.dead_teachers[teacher_id]
-                episode = self.log.transitions[-1]["episode"] if self.log.transitions else 0
+                episode = self.log.episode
                 self.send_leave(teacher_id, episode)
                 self.note(f"the learner did not declare {teacher_id} lost within {self.LOST_FALLBACK_S:.0f} s: "
                           f"the session sent its LEAVE at episode {episode}")
@@ -457,7 +462,7 @@ def run(args):
     observer = SessionObserver(log, admit=lambda kind, msg: auth.admit(gate, kind, msg))
     executor = SingleThreadedExecutor()
     executor.add_node(observer)
-    watch_paced(executor, config)       # the experimenter's view while a paced session runs (mtaps_ros/monitor.py)
+    watch_paced(executor, config)       # the experimenter's view while a paced session runs (mtaps_ros/cli/watch.py)
     started = time.monotonic()
     problem, supervisor = None, None
     try:
@@ -514,6 +519,6 @@ def run(args):
 
 if __name__ == "__main__":
     import argparse
-    session_parser = argparse.ArgumentParser(prog="python -m mtaps_ros.session", description=__doc__)
+    session_parser = argparse.ArgumentParser(prog="python -m mtaps_ros.cli.session", description=__doc__)
     configure(session_parser)
     sys.exit(run(session_parser.parse_args()))
