@@ -20,9 +20,12 @@ $(STAMPS)/interfaces: $(STAMPS)/deps $(wildcard msg_schemas/msg/*.msg) msg_schem
 	touch $@
 
 # Installed the way colcon installs an ament_python package (setup.cfg honoured, scripts in lib/mtaps_ros),
-# not with pip, which would put the scripts in bin/ where `ros2 run` does not look.
+# not with pip, which would put the scripts in bin/ where `ros2 run` does not look. The previous install's
+# files go first, so that a module moved or deleted in the source is not left importable in .venv.
 $(STAMPS)/package: $(STAMPS)/interfaces $(PKG_SOURCES)
 	rm -rf build/lib build/bdist* mtaps_ros.egg-info
+	if [ -f build/install_record.txt ]; then \
+		while IFS= read -r f; do [ -d "$$f" ] || rm -f "$$f"; done < build/install_record.txt; fi
 	$(PY) setup.py -q install --prefix $(VENV) --single-version-externally-managed --record build/install_record.txt > build/install.log 2>&1 || { cat build/install.log; exit 1; }
 	ln -sf ../lib/mtaps_ros/mtaps $(VENV)/bin/mtaps
 	touch $@
