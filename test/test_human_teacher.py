@@ -377,6 +377,19 @@ def test_closing_the_window_sends_leave_not_lost(tmp_path, ros_env, processes, t
         assert not events_of(log, "alice", "LOST")
 
 
+def env_episodes_at(log, stamp):
+    """The episodes the env may have been in at `stamp`, from the Transitions on either side of it: the last one
+    before (or the next episode, when that one ended it) and the first one after, which this waits for. A
+    teacher reads the episode from EnvState, which can lag the last Transition by a step."""
+    wait_for(lambda: any(t["stamp"] > stamp for t in log.transitions), 10, message="a Transition after the stamp")
+    before = [t for t in log.transitions if t["stamp"] <= stamp]
+    after = next(t for t in log.transitions if t["stamp"] > stamp)
+    episodes = {after["episode"]}
+    if before:
+        episodes |= {before[-1]["episode"], before[-1]["episode"] + int(before[-1]["done"] or before[-1]["truncated"])}
+    return episodes
+
+
 def test_two_people_at_once_see_each_other_and_a_late_one_joins_at_the_current_episode(
         tmp_path, ros_env, processes, tmux):
     config = write_config(tmp_path, rate=8.0)
@@ -388,8 +401,7 @@ def test_two_people_at_once_see_each_other_and_a_late_one_joins_at_the_current_e
         window = tmux.new_window()
         start_teacher(tmux, tmp_path, "bob", target=window)
         arrive = joined(tmux, "bob", log, target=window)
-        running = {t["episode"] for t in log.transitions if abs(t["stamp"] - arrive["stamp"]) < 1.0}
-        assert arrive["episode"] >= 1 and arrive["episode"] in running, (arrive, running)
+        assert arrive["episode"] >= 1 and arrive["episode"] in env_episodes_at(log, arrive["stamp"]), arrive
         wait_screen(tmux, lambda s: "teaching now: you, bob" in s, 10, "bob on alice's screen")
         wait_screen(tmux, lambda s: "teaching now: you, alice" in s, 10, "alice on bob's screen", window)
         teach(tmux, "alice", log, ["+"])
