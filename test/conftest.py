@@ -138,6 +138,21 @@ def processes(ros_env, tmp_path):
     remove_dead_shm_files(before)
 
 
+# The last lines of each process's log shown with a failed test: a flake seen once in a fresh-clone run is
+# then diagnosable from that run's output, after its temporary folders are gone.
+FAILED_LOG_LINES = 40
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    report = (yield).get_result()
+    procs = item.funcargs.get("processes") if report.when == "call" and report.failed else None
+    for proc in procs.children if isinstance(procs, Processes) else ():
+        lines = proc.log_path.read_text(errors="replace").splitlines() if proc.log_path.exists() else []
+        report.sections.append((f"last {FAILED_LOG_LINES} lines of {proc.log_path.name}",
+                                "\n".join(lines[-FAILED_LOG_LINES:])))
+
+
 def wait_for(predicate, timeout, interval=0.05, message="condition"):
     """Poll `predicate` until it returns a truthy value, or fail the test after `timeout` seconds."""
     deadline = time.monotonic() + timeout
