@@ -133,3 +133,34 @@ def test_learner_restarts_from_saved_tables(tmp_path, ros_env):
     # The restarted learner's first status, before its first step, holds exactly the saved tables.
     assert second["statuses"][0]["global_q"] == saved["global_q"][0].ravel().tolist()
     assert second["statuses"][0]["global_f"] == saved["global_f"][0].ravel().tolist()
+
+
+RESOLVED = """
+import json, sys
+import rclpy
+from rclpy.node import Node
+rclpy.init(args=sys.argv)
+node = Node(sys.argv[1], automatically_declare_parameters_from_overrides=True)
+print(json.dumps({name: node.get_parameter(name).value for name in ("wait_for_teachers", "wait_for_subscribers",
+                                                                    "episodes") if node.has_parameter(name)}))
+"""
+
+
+def test_the_sessions_own_values_win_over_the_same_keys_in_the_config(tmp_path, ros_env):
+    """rcl lets a params file's node section win over a plain `-p NAME:=VALUE`: the session names the node in
+    its own values, so that its waits and its episodes are what the nodes resolve (a config's
+    wait_for_subscribers once replaced them, and the learner started without the session's observer)."""
+    from mtaps_ros.cli.session import node_commands
+    path = tmp_path / "session.yaml"
+    path.write_text(CONFIG.replace("{tables}", ", wait_for_subscribers: 1, wait_for_teachers: [nobody]").replace(
+        f"feedback_timeout: 5.0, episodes: {EPISODES}", "feedback_timeout: 5.0, episodes: 999"))
+    commands = dict(node_commands(path, load_config(path)))
+    resolved = {}
+    for node in ("learner_node", "env_node"):
+        done = subprocess.run([VENV / "bin" / "python", "-c", RESOLVED, node, *map(str, commands[node][1:])],
+                              env=ros_env, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        resolved[node] = json.loads(done.stdout.strip().splitlines()[-1])
+    assert resolved["learner_node"] == {"wait_for_teachers": ["biased_right", "biased_left"],
+                                        "wait_for_subscribers": 2}      # the config's 1, and the observer
+    assert resolved["env_node"] == {"episodes": EPISODES}

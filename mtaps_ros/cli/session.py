@@ -53,14 +53,22 @@ def recorder_command(record_dir):
     return "recorder", [EXE_DIR / "recorder", "--ros-args", "-p", f"output:={record_dir}"]
 
 
+def node_override(node, name, value):
+    """`-p NODE:NAME:=VALUE`. rcl lets a params file's node section win over a plain `-p NAME:=VALUE`, which
+    applies to every node: the session's own values must name the node, or a config setting the same key
+    silently replaces them (a config's wait_for_subscribers did, and the learner started without the observer)."""
+    return ["-p", f"{node}:{name}:={value}"]
+
+
 def learner_command(config_path, config, teachers, recording, auth=None):
     """The learner waits for the ARRIVE of `teachers` and for its status subscribers: the config's own
     (learner_node.wait_for_subscribers, e.g. an experimenter's monitor), this session's observer, and the
     recorder when `recording`."""
-    wait = ["-p", f"wait_for_teachers:=[{', '.join(teachers)}]"] if teachers else []
+    wait = node_override("learner_node", "wait_for_teachers", f"[{', '.join(teachers)}]") if teachers else []
     subscribers = config.learner_node["wait_for_subscribers"] + (2 if recording else 1)
     return "learner_node", [EXE_DIR / "learner_node", "--ros-args", "--params-file", str(config_path), *wait,
-                            "-p", f"wait_for_subscribers:={subscribers}", *(auth.node_args() if auth else [])]
+                            *node_override("learner_node", "wait_for_subscribers", subscribers),
+                            *(auth.node_args() if auth else [])]
 
 
 def node_commands(config_path, config, record_dir=None, auth=None):
@@ -68,7 +76,8 @@ def node_commands(config_path, config, record_dir=None, auth=None):
     the learner last, because it starts the first episode as soon as its teachers have arrived."""
     ros_args = ["--ros-args", "--params-file", str(config_path)]
     commands = [recorder_command(record_dir)] if record_dir else []
-    commands.append(("env_node", [EXE_DIR / "env_node", *ros_args, "-p", f"episodes:={config.episodes}",
+    commands.append(("env_node", [EXE_DIR / "env_node", *ros_args,
+                                  *node_override("env_node", "episodes", config.episodes),
                                   *(auth.node_args() if auth else [])]))
     commands += [(teacher, [EXE_DIR / "oracle_teacher", *ros_args, "-r", f"__node:={teacher}",
                             *(auth.teacher_args(teacher) if auth else [])])
