@@ -48,11 +48,7 @@ def genuine_steps(log, grid):
 def gated_config(tmp_path):
     """test_session's config, its learner also waiting for a `rogue.py --gate` (one more status subscriber): a
     rogue started before a loaded session is then heard before the session's steps have gone."""
-    path = write_config(tmp_path)
-    text = path.read_text()
-    assert text.count("update_f: weighted") == 1
-    path.write_text(text.replace("update_f: weighted", "update_f: weighted, wait_for_subscribers: 1"))
-    return path
+    return write_config(tmp_path, learner=", wait_for_subscribers: 1")
 
 
 def assert_learner_equals_runner(log, config_path):

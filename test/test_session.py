@@ -28,9 +28,10 @@ mtaps:
 """
 
 
-def write_config(tmp_path, tables_file=None):
+def write_config(tmp_path, tables_file=None, learner=""):
+    """CONFIG as session.yaml; `learner` is more of the learner_node section (", key: value, ...")."""
     path = tmp_path / "session.yaml"
-    path.write_text(CONFIG.replace("{tables}", f", tables_file: {tables_file}" if tables_file else ""))
+    path.write_text(CONFIG.replace("{tables}", (f", tables_file: {tables_file}" if tables_file else "") + learner))
     return path
 
 
@@ -151,9 +152,10 @@ def test_the_sessions_own_values_win_over_the_same_keys_in_the_config(tmp_path, 
     its own values, so that its waits and its episodes are what the nodes resolve (a config's
     wait_for_subscribers once replaced them, and the learner started without the session's observer)."""
     from mtaps_ros.cli.session import node_commands
-    path = tmp_path / "session.yaml"
-    path.write_text(CONFIG.replace("{tables}", ", wait_for_subscribers: 1, wait_for_teachers: [nobody]").replace(
-        f"feedback_timeout: 5.0, episodes: {EPISODES}", "feedback_timeout: 5.0, episodes: 999"))
+    path = write_config(tmp_path, learner=", wait_for_subscribers: 1, wait_for_teachers: [nobody]")
+    path.write_text(path.read_text().replace(f"feedback_timeout: 5.0, episodes: {EPISODES}",
+                                             "feedback_timeout: 5.0, episodes: 999"))
+    assert "episodes: 999" in path.read_text()
     commands = dict(node_commands(path, load_config(path)))
     resolved = {}
     for node in ("learner_node", "env_node"):
