@@ -174,3 +174,21 @@ def test_a_step_asked_again_scores_once(tmp_path):
     repeated = messages[:asked + 1] + [messages[asked]] + answers + messages[asked + 1:]
     once, twice = (score_session(session_from_messages("sample", msgs)) for msgs in (messages, repeated))
     assert once == twice
+
+
+def test_a_transition_with_a_non_finite_reward_is_left_out_and_counted(recorded, tmp_path):
+    """Issue 7: one Transition with a NaN reward in a bag made `mtaps score` report total reward NaN."""
+    record_dir, _, _ = recorded
+    source = BagReader(record_dir / "naive" / "trial_000")
+    bag_path = tmp_path / "nan"
+    with BagWriter(bag_path) as bag:
+        for topic, record in source.topics().items():
+            bag.add_topic(topic, record.type_name)
+        for message in source.messages(raw=True):
+            bag.write(message.topic, message.message, message.log_time_ns)
+        for offset, reward in enumerate((float("nan"), float("inf"), -float("inf")), start=1):
+            bag.write_message("/mtaps/transition", {"episode": 0, "step": 99, "reward": reward},
+                              message.log_time_ns + offset)
+    bad, whole = (score_bags([path])["bags"][0] for path in (bag_path, record_dir / "naive" / "trial_000"))
+    assert bad["malformed"] == {"/mtaps/transition": 3} and whole["malformed"] == {}
+    assert bad["total_reward"] == whole["total_reward"] and bad["episode_reward"] == whole["episode_reward"]

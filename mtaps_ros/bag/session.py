@@ -2,6 +2,7 @@
 one bag, grouped by topic. Shared so that the three read a bag, and judge a bad one, the same way."""
 import contextlib
 import gc
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -53,7 +54,8 @@ class Session:
 
 def well_formed_checks(info):
     """Per topic, whether a message fits the session's grid: states, actions, values and table sizes in
-    range, episodes within the params table's limit. What fails is left out and counted, never a crash."""
+    range, episodes within the params table's limit, rewards finite. What fails is left out and counted,
+    never a crash (a NaN reward once made the total reward NaN)."""
     from mtaps_ros.core.params import group
 
     states, actions = info.rows * info.cols, info.num_actions
@@ -66,7 +68,7 @@ def well_formed_checks(info):
     def tables(m):
         return (m.episode <= max_episode and (m.num_states, m.num_actions) == (states, actions)
                 and len(m.global_q) == cells and all(len(t.q) == cells for t in m.teachers))
-    return {TOPIC_TRANSITION: lambda m: step(m) and m.next_state < states,
+    return {TOPIC_TRANSITION: lambda m: step(m) and m.next_state < states and math.isfinite(m.reward),
             TOPIC_FEEDBACK: lambda m: step(m) and m.value in (-1, 0, 1),
             TOPIC_STATUS: tables,
             TOPIC_EVENTS: lambda m: m.episode <= max_episode}
