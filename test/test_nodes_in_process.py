@@ -5,6 +5,8 @@ env's Transitions (core.gridworld.env_step, done and truncation) are those of th
 The nodes are the real classes, built with rclpy initialised on this test's own domain; every message one
 node publishes is handed to the next one's callback directly (nothing is spun), so the session runs without
 waiting on DDS. The slow DDS tests (test_session.py, test_faults.py) then only show the transport."""
+import time
+
 import numpy as np
 import pytest
 import rclpy
@@ -231,3 +233,49 @@ def test_an_earlier_arrive_of_our_id_from_another_process_refuses_us_without_a_l
         assert presence.left        # so its leave() on the way out publishes nothing
     finally:
         node.destroy_node()
+
+
+def test_a_persons_keys_count_once_the_learner_lists_them_present(tmp_path, ros_in_process, monkeypatch):
+    """The human teacher's ARRIVE and its Feedback travel on two topics with no order between them: a key sent
+    before the learner applied the ARRIVE came from a teacher it did not know, and was refused (a first press in
+    a fresh-clone run). So the teacher joins, and its keys count, once a LearnerStatus lists it present."""
+    from mtaps_ros.nodes import human_teacher, runtime
+    path = tmp_path / "session.yaml"
+    session_config(path, "dm_taps", {"id": "alice", "model": "perfect"}, 0)
+    args = ["--ros-args", "--params-file", str(path), "-p", "env_node:authentication:=false",
+            "-p", "learner_node:authentication:=false"]
+    monkeypatch.setattr(runtime, "_PARAMS_FILES", [])       # what the teacher's command line sets, undone after
+    runtime.parse_command_line("human_teacher", human_teacher.__doc__, human_teacher.PARAMS, ["human_teacher"] + args)
+    ros_in_process(args)
+    env, learner, teacher = EnvNode(str(path)), LearnerNode(str(path)), human_teacher.HumanTeacher(str(path), "alice")
+    statuses, sent = [], []
+    learner.status.publish, teacher.feedback.publish = statuses.append, sent.append
+    try:
+        for node in (learner, teacher):
+            node.on_env_info(env_info(env))
+            node.on_env_state(env_state(env))
+        wait_for(lambda: learner.on_poll() or learner.turn is not None, 5.0, message="the learner's first Action")
+        wait_for(lambda: teacher.arrive_when_ready() or teacher.presence is not None, 5.0,
+                 message="the teacher's ARRIVE, once the learner hears it")
+        turn = learner.turn
+        env.on_action(Action(episode=turn.episode, step=turn.step, state=turn.state, action=turn.action))
+        teacher.on_transition(env.last)
+        drawn = time.monotonic()
+        teacher.mark_drawn(drawn)
+        teacher.on_learner_status(statuses[-1])         # the learner's status at its start: nobody present
+        teacher.on_key("+", drawn + 0.5)
+        assert sent == [] and "not connected to the learner yet" in teacher.last_key
+        assert "(not you yet: connecting)" in "\n".join(teacher.screen(drawn + 0.5))
+
+        learner.on_teacher_event(convert.teacher_event("alice", TeacherEvent.ARRIVE, 0, learner.now(),
+                                                       description="human"))
+        teacher.on_learner_status(statuses[-1])
+        assert teacher.joined and "teaching now: you" in "\n".join(teacher.screen(drawn + 0.6))
+        teacher.on_key("+", drawn + 0.6)
+        (press,) = sent
+        learner.on_feedback(press)
+        assert learner.refusals.counts["feedback"] == 0
+        assert learner.turn.held["alice"].value == Feedback.POSITIVE
+    finally:
+        for node in (teacher, learner, env):
+            node.destroy_node()

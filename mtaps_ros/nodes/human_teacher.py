@@ -10,7 +10,8 @@ be ready shows it: the env's `start: ready`), 'q' to leave. A paused session say
 to the move you were judging: one drawn on your screen a reaction delay before it (credit_earliest to
 credit_latest seconds; the rule is in mtaps_ros/credit.py), not necessarily the one shown at the press.
 
-It sends ARRIVE (at the episode the env is in) once the learner hears it, so no early key is lost, and LEAVE
+It sends ARRIVE (at the episode the env is in) once the learner hears it, and counts keys once the learner's
+status lists it present (no key is refused as coming from a teacher the learner does not know yet), and LEAVE
 when you quit (q, Ctrl-C, SIGTERM, or closing the terminal window: SIGHUP) or the session ends. An id that
 is empty, or that another teacher in the session already has, is refused. Every key, with what was on screen
 and what it became, goes to /mtaps/teachers/<id>/keys (the study log the recorder records)."""
@@ -29,7 +30,7 @@ from mtaps_ros.credit import CreditWindow, credited_index
 from mtaps_ros.nodes import dds_profile, qos, runtime, terminal
 from mtaps_ros.nodes.admission import MessageSigner
 from mtaps_ros.nodes.presence import Presence, already_teaching
-from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, PaceControl, TeacherEvent, Transition
+from mtaps_interfaces.msg import EnvInfo, EnvState, Feedback, KeyPress, LearnerStatus, PaceControl, TeacherEvent, Transition
 
 PARAMS = table.HUMAN_TEACHER + table.TEACHER_AUTH + table.NONCE
 DEFAULT_NODE_NAME = "human_teacher"
@@ -106,6 +107,7 @@ class HumanTeacher(Node):
         self.last_key = ""
         self.status = "connecting: waiting for the session (env and learner) ..."
         self.presence = None          # created at ARRIVE
+        self.joined = False           # the learner's status listed this teacher present: keys count from now on
         self.session_over = False
         self.ready_sent = False       # READY sent to a session waiting for its people
         self.finished = False
@@ -117,6 +119,7 @@ class HumanTeacher(Node):
         qos.subscription(self, EnvState, "env_state", self.took(self.on_env_state))
         qos.subscription(self, Transition, "transition", self.took(self.on_transition))
         qos.subscription(self, TeacherEvent, "teacher_events", self.took(self.on_teacher_event))
+        self.learner_status = qos.subscription(self, LearnerStatus, "status", self.took(self.on_learner_status))
         self.ready_poll = self.create_timer(READY_POLL_S, self.took(self.arrive_when_ready))
 
     def took(self, callback):
@@ -146,9 +149,21 @@ class HumanTeacher(Node):
         else:
             self.present.pop(msg.teacher_id, None)
 
+    def on_learner_status(self, msg):
+        """Joined once the learner lists this teacher present: its ARRIVE and its Feedback travel on two topics
+        with no order between them, and a key sent before the learner applied the ARRIVE would be refused."""
+        if self.presence is None or self.session_over:
+            return
+        listed = any(t.teacher_id == self.teacher_id for t in msg.teachers)
+        if listed != self.joined:
+            self.joined = listed
+            self.status = "" if listed else "reconnecting: the learner does not list this teacher present ..."
+
     def learner_listening(self):
-        """The learner (the node publishing /mtaps/learner/status) hears our feedback: a key sent now reaches it."""
-        return heard_by(self, self.feedback, topics.FEEDBACK.name, topics.STATUS.name)
+        """The learner (the node publishing /mtaps/learner/status) hears our feedback, and we hear its status:
+        a key sent now reaches it, and its status will say when it has our ARRIVE."""
+        return (heard_by(self, self.feedback, topics.FEEDBACK.name, topics.STATUS.name)
+                and self.learner_status.get_publisher_count() > 0)
 
     def arrive_when_ready(self):
         """ARRIVE at the env's current episode, once the map, the env's state and the learner are there and
@@ -167,7 +182,7 @@ class HumanTeacher(Node):
         self.presence = Presence(self, self.teacher_id)
         self.presence.signer = self.signer
         self.presence.arrive(self.env.episode, 0, "human")
-        self.status = ""
+        self.status = "connecting: waiting for the learner to admit this teacher ..."
 
     def end_session(self):
         """The env announced the end: say so, send LEAVE (the learner merges this teacher) and stop."""
@@ -222,7 +237,7 @@ class HumanTeacher(Node):
     def view(self, now):
         info, env, move = self.info, self.env, self.latest if self.moves else None
         view = terminal.View(teacher_id=self.teacher_id, counts=self.counts, last_key=self.last_key,
-                             status=self.status, joined=self.presence is not None)
+                             status=self.status, joined=self.joined)
         if info is not None:
             view.map_text, view.cols = info.map_text, max(info.cols, 1)
             view.agent = move["next_state"] if move else (env.state if env else info.start_state)
@@ -260,7 +275,7 @@ class HumanTeacher(Node):
         """Why no feedback can be sent now, or ''."""
         if self.session_over:
             return "the session is over"
-        if self.presence is None:
+        if not self.joined:
             return "not connected to the learner yet: nothing was sent"
         return ""
 
