@@ -149,8 +149,19 @@ def pytest_runtest_makereport(item, call):
     procs = item.funcargs.get("processes") if report.when == "call" and report.failed else None
     for proc in procs.children if isinstance(procs, Processes) else ():
         lines = proc.log_path.read_text(errors="replace").splitlines() if proc.log_path.exists() else []
+        lines += [f"(maps a Fast DDS shm file since deleted: {name})" for name in deleted_shm_mappings(proc.pid)]
         report.sections.append((f"last {FAILED_LOG_LINES} lines of {proc.log_path.name}",
                                 "\n".join(lines[-FAILED_LOG_LINES:])))
+
+
+def deleted_shm_mappings(pid):
+    """The /dev/shm files a live process still maps after they were deleted: a writer that writes into a port
+    its reader no longer listens on (nodes/presence.py, deafness after a stall) shows here."""
+    try:
+        maps = Path(f"/proc/{pid}/maps").read_text().splitlines()
+    except OSError:
+        return []
+    return sorted({line.split()[-2] for line in maps if "/dev/shm/" in line and line.endswith("(deleted)")})
 
 
 def wait_for(predicate, timeout, interval=0.05, message="condition"):

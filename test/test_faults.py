@@ -167,12 +167,28 @@ def test_a_teacher_stopped_and_continued_is_lost_then_admitted_again(tmp_path, r
         again = wait_for(lambda: [e for e in log.events if e["kind"] == "ARRIVE" and e["stamp"] > lost[0]["stamp"]],
                          20, message="ARRIVE again")
         assert again[0]["teacher_id"] == "biased_right" and "again" in again[0]["description"]
-        wait_for(lambda: any(t["feedback_from"] == ["biased_right"] and t["stamp"] > again[0]["stamp"]
-                             for t in log.transitions), 20, message="its feedback counted again")
         status = next(s for s in log.statuses if s["stamp"] >= again[0]["stamp"])
         # a new arrival: a fresh F_n (its old one was merged into the global F when it was lost)
         assert [t["teacher_id"] for t in status["teachers"]] == ["biased_right"]
         assert not any(status["teachers"][0]["f"]) and "biased_right" in status["merged_teacher_ids"]
+        oracle = teachers["biased_right"]
+
+        def counted_again_or_deaf():
+            """Its feedback counted again; or, in the few runs where Fast DDS's shared memory left the resumed
+            process without its input (nodes/presence.py), it said so and left."""
+            return (any(t["feedback_from"] == ["biased_right"] and t["stamp"] > again[0]["stamp"]
+                        for t in log.transitions)
+                    or "deaf" in oracle.log_path.read_text())
+        wait_for(counted_again_or_deaf, 20, message="its feedback counted again, or its deafness said")
+        if "deaf" in oracle.log_path.read_text():
+            assert oracle.wait(10) == 1
+            left = wait_for(lambda: [e for e in log.events if e["teacher_id"] == "biased_right"
+                                     and e["kind"] in ("LEAVE", "LOST") and e["stamp"] > again[0]["stamp"]],
+                            10, message="the deaf teacher's departure")
+            count = len(log.transitions)
+            # no longer waited for: the session steps at its own rate, not one step per feedback_timeout (0.5 s)
+            wait_for(lambda: len([t for t in log.transitions[count:] if t["stamp"] > left[0]["stamp"]]) >= 50, 10,
+                     message="steps without the deaf teacher")
     assert learner.poll() is None
 
 

@@ -279,3 +279,38 @@ def test_a_persons_keys_count_once_the_learner_lists_them_present(tmp_path, ros_
     finally:
         for node in (teacher, learner, env):
             node.destroy_node()
+
+
+@pytest.mark.parametrize("hears", [True, False])
+def test_a_teacher_that_hears_nothing_after_a_stall_says_so_and_leaves(ros_in_process, hears):
+    """A teacher process stopped past the lease hears its LOST once it runs again; one that hears nothing at all
+    is deaf (Fast DDS's shared-memory transport can leave a resumed process on the learner's host without its
+    input): it would be admitted again by its heartbeat and make each step wait for it, so it leaves. Time is
+    this test's clock, ticked as the presence's timer ticks."""
+    from rclpy.node import Node
+    from mtaps_ros.nodes import presence as membership, qos
+    ros_in_process(["--ros-args"])
+    node = Node("alice")
+    try:
+        presence, left = membership.Presence(node, "alice"), []
+        presence.on_deaf = lambda: left.append(now[0])
+        now = [100.0]
+        presence.clock, presence.ticked_at = (lambda: now[0]), now[0]
+
+        def run_for(seconds):
+            for _ in range(round(seconds / qos.LIVELINESS_ASSERT_PERIOD_S)):
+                now[0] += qos.LIVELINESS_ASSERT_PERIOD_S
+                presence.watch_stall()
+        now[0] += 10.0                          # stopped before it arrived: nothing to hear yet
+        run_for(membership.HEAR_S + 1)
+        assert left == [] and not presence.deaf
+        presence.arrive(3, 0, "human")
+        run_for(1.0)
+        now[0] += membership.STALL_S            # stopped, then running again
+        presence.watch_stall()
+        if hears:
+            presence.heard()                    # its LOST, or an EnvState
+        run_for(membership.HEAR_S + 1)
+        assert presence.deaf is not hears and len(left) == (0 if hears else 1)
+    finally:
+        node.destroy_node()

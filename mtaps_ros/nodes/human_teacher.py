@@ -111,6 +111,7 @@ class HumanTeacher(Node):
         self.session_over = False
         self.ready_sent = False       # READY sent to a session waiting for its people
         self.finished = False
+        self.exit_code = 0
         self.worked = False           # a callback ran since the loop last looked
         self.feedback = qos.publisher(self, Feedback, "feedback")
         self.key_log = self.create_publisher(KeyPress, keys_topic(self.teacher_id), KEYS_QOS)
@@ -136,6 +137,8 @@ class HumanTeacher(Node):
         self.signer.start(msg)
 
     def on_env_state(self, msg):
+        if self.presence is not None:
+            self.presence.heard()
         self.env, self.env_at = msg, time.monotonic()
         if msg.phase == EnvState.FINISHED:
             self.end_session()
@@ -181,6 +184,7 @@ class HumanTeacher(Node):
         self.ready_poll.cancel()
         self.presence = Presence(self, self.teacher_id)
         self.presence.signer = self.signer
+        self.presence.on_deaf = self.leave_deaf
         self.presence.arrive(self.env.episode, 0, "human")
         self.status = "connecting: waiting for the learner to admit this teacher ..."
 
@@ -192,6 +196,12 @@ class HumanTeacher(Node):
         self.status = "THE SESSION IS OVER. Thank you for teaching! Your feedback was sent and kept."
         self.close()
         self.finished = True
+
+    def leave_deaf(self):
+        """Deaf after a stall, e.g. Ctrl-Z then fg (nodes/presence.py): say so, LEAVE and exit 1."""
+        self.status = ("THIS TERMINAL STOPPED HEARING THE SESSION after it was suspended: leaving. "
+                       "Start `mtaps teach` again to go on teaching.")
+        self.finished, self.exit_code = True, 1
 
     def current_episode(self):
         """The episode a LEAVE now names: the current one, or after the end the one that never starts."""
@@ -445,7 +455,7 @@ def run_teacher(teacher_id=None, argv=None, key_file=None):
             if screen is not None:
                 screen.say("\n" + node.farewell())
         rclpy.try_shutdown()
-    return 0
+    return node.exit_code if node is not None else 0
 
 
 def configure(parser):

@@ -30,6 +30,8 @@ class TeacherNode(Node):
         self.episode, self.step = join_episode, 0
         self.finished = False
         self.presence = Presence(self, self.teacher_id)
+        self.presence.on_deaf = self.leave_deaf
+        self.exit_code = 0
         self.use_key("", "")
         self.feedback = qos.publisher(self, Feedback, "feedback")
         qos.subscription(self, EnvInfo, "env_info", self.on_env_info)
@@ -68,6 +70,7 @@ class TeacherNode(Node):
         return type(self).__name__
 
     def on_action(self, msg):
+        self.presence.heard()
         if self.grid is None or self.finished:
             return
         self.episode = max(self.episode, msg.episode)
@@ -87,11 +90,16 @@ class TeacherNode(Node):
         self.feedback.publish(self.signer.sign("feedback", reply))
 
     def on_env_state(self, msg):
+        self.presence.heard()
         if msg.phase == EnvState.FINISHED and not self.finished:
             self.get_logger().info(f"session over after {msg.episodes} episodes: leaving")
             # the episode that never starts: present to the very end
             self.presence.leave(msg.episodes, delivered_first=(self.feedback,))
             self.finished = True
+
+    def leave_deaf(self):
+        """Deaf after a stall (nodes/presence.py): LEAVE (on close) and exit 1, rather than stay unheard."""
+        self.finished, self.exit_code = True, 1
 
     def close(self):
         """Stopped before its leave episode (Ctrl-C, SIGTERM, the session ending): say LEAVE now."""
