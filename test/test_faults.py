@@ -167,7 +167,8 @@ def test_a_teacher_stopped_and_continued_is_lost_then_admitted_again(tmp_path, r
         again = wait_for(lambda: [e for e in log.events if e["kind"] == "ARRIVE" and e["stamp"] > lost[0]["stamp"]],
                          20, message="ARRIVE again")
         assert again[0]["teacher_id"] == "biased_right" and "again" in again[0]["description"]
-        status = next(s for s in log.statuses if s["stamp"] >= again[0]["stamp"])
+        status = wait_for(lambda: next((s for s in log.statuses if s["stamp"] >= again[0]["stamp"]), None), 10,
+                          message="the learner's status after the re-admission")
         # a new arrival: a fresh F_n (its old one was merged into the global F when it was lost)
         assert [t["teacher_id"] for t in status["teachers"]] == ["biased_right"]
         assert not any(status["teachers"][0]["f"]) and "biased_right" in status["merged_teacher_ids"]
