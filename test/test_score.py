@@ -138,19 +138,26 @@ def test_a_truncated_bag_is_scored_up_to_the_cut(recorded, tmp_path):
     assert "truncated" in done.stderr and json.loads((tmp_path / "out" / "score.json").read_text())["bags"][0]["truncated"]
 
 
-def test_messages_that_do_not_fit_the_grid_are_left_out_and_counted(recorded, tmp_path):
-    record_dir, _, _ = recorded
-    source = BagReader(record_dir / "naive" / "trial_000")
-    bag_path = tmp_path / "odd"
+def copy_with_messages_after(source_dir, bag_path, extra):
+    """A copy of the bag at `source_dir`, with `extra` ([(topic, fields)]) written 1 ns apart after its last
+    message: a recorded session plus the messages a test wants scored beside it."""
+    source = BagReader(source_dir)
     with BagWriter(bag_path) as bag:
         for topic, record in source.topics().items():
             bag.add_topic(topic, record.type_name)
         for message in source.messages(raw=True):
             bag.write(message.topic, message.message, message.log_time_ns)
-        time = message.log_time_ns
-        bag.write_message("/mtaps/transition", {"episode": 0, "state": 999, "reward": 100.0}, time + 1)
-        bag.write_message("/mtaps/feedback", {"teacher_id": "biased_right", "action": 9, "value": 1}, time + 2)
-        bag.write_message("/mtaps/transition", {"episode": 4_000_000_000, "reward": -0.5}, time + 3)
+        for offset, (topic, fields) in enumerate(extra, start=1):
+            bag.write_message(topic, fields, message.log_time_ns + offset)
+    return bag_path
+
+
+def test_messages_that_do_not_fit_the_grid_are_left_out_and_counted(recorded, tmp_path):
+    record_dir, _, _ = recorded
+    bag_path = copy_with_messages_after(record_dir / "naive" / "trial_000", tmp_path / "odd", [
+        ("/mtaps/transition", {"episode": 0, "state": 999, "reward": 100.0}),
+        ("/mtaps/feedback", {"teacher_id": "biased_right", "action": 9, "value": 1}),
+        ("/mtaps/transition", {"episode": 4_000_000_000, "reward": -0.5})])
     odd, whole = (score_bags([path])["bags"][0] for path in (bag_path, record_dir / "naive" / "trial_000"))
     assert odd["malformed"] == {"/mtaps/transition": 2, "/mtaps/feedback": 1} and whole["malformed"] == {}
     assert odd["episode_reward"] == whole["episode_reward"] and odd["teachers"] == whole["teachers"]
@@ -179,16 +186,9 @@ def test_a_step_asked_again_scores_once(tmp_path):
 def test_a_transition_with_a_non_finite_reward_is_left_out_and_counted(recorded, tmp_path):
     """Issue 7: one Transition with a NaN reward in a bag made `mtaps score` report total reward NaN."""
     record_dir, _, _ = recorded
-    source = BagReader(record_dir / "naive" / "trial_000")
-    bag_path = tmp_path / "nan"
-    with BagWriter(bag_path) as bag:
-        for topic, record in source.topics().items():
-            bag.add_topic(topic, record.type_name)
-        for message in source.messages(raw=True):
-            bag.write(message.topic, message.message, message.log_time_ns)
-        for offset, reward in enumerate((float("nan"), float("inf"), -float("inf")), start=1):
-            bag.write_message("/mtaps/transition", {"episode": 0, "step": 99, "reward": reward},
-                              message.log_time_ns + offset)
+    bag_path = copy_with_messages_after(record_dir / "naive" / "trial_000", tmp_path / "nan", [
+        ("/mtaps/transition", {"episode": 0, "step": 99, "reward": reward})
+        for reward in (float("nan"), float("inf"), -float("inf"))])
     bad, whole = (score_bags([path])["bags"][0] for path in (bag_path, record_dir / "naive" / "trial_000"))
     assert bad["malformed"] == {"/mtaps/transition": 3} and whole["malformed"] == {}
     assert bad["total_reward"] == whole["total_reward"] and bad["episode_reward"] == whole["episode_reward"]
