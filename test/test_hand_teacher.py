@@ -8,6 +8,7 @@ import yaml
 
 from conftest import ROOT, VENV, wait_for
 from helpers.ros_observer import observing
+from mtaps_ros.nodes.qos import LIVELINESS_ASSERT_PERIOD_S, LIVELINESS_LEASE_S
 
 DOC = ROOT / "docs" / "teacher-protocol.md"
 README = ROOT / "README.md"
@@ -56,6 +57,10 @@ def with_option(argv, option, value):
     return argv[:at + 1] + [str(value)] + argv[at + 2:]
 
 
+def option_value(argv, option):
+    return argv[argv.index(option) + 1]
+
+
 def without_options(argv, *options):
     """A line without the named options (each followed by its value)."""
     kept, skip = [], False
@@ -79,6 +84,15 @@ def teachers_in(status):
 
 def test_the_readme_gives_the_lines_of_the_teacher_protocol():
     assert documented_lines(README) == documented_lines(DOC)
+
+
+def test_the_documented_alive_line_renews_its_lease_as_often_as_presence_does():
+    """rmw_fastrtps announces an AUTOMATIC lease every 2/3 of it, so one late announcement lapses it: a 1 s
+    AUTOMATIC line was declared LOST on a loaded machine. Each publish of a manual_by_topic line renews it."""
+    alive = documented_lines()["alive"]
+    assert option_value(alive, "--qos-liveliness") == "manual_by_topic"
+    assert float(option_value(alive, "--qos-liveliness-lease-duration-seconds")) <= LIVELINESS_LEASE_S
+    assert float(option_value(alive, "-r")) * LIVELINESS_ASSERT_PERIOD_S >= 1.0
 
 
 def test_the_documented_ros2_topic_pub_lines_make_a_teacher(ros_env, processes):
